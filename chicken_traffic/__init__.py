@@ -1,0 +1,23 @@
+"""chicken-traffic: Sequential Chicken for automated vehicles and pedestrians.
+
+The core (solver and decision module) needs numpy only; the simulator and robot adapters live
+in their own modules and import their heavy dependencies themselves.
+"""
+
+from chicken_traffic.controller import BatchDecision, ChickenController, ControllerConfig, Decision
+from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.solver import X, Y, Solution, solve, solve_table
+
+__all__ = [
+    "BatchDecision",
+    "ChickenController",
+    "ChickenInputError",
+    "ControllerConfig",
+    "Decision",
+    "Solution",
+    "X",
+    "Y",
+    "solve",
+    "solve_table",
+]
+__version__ = "0.1.0"

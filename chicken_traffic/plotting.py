@@ -1,0 +1,50 @@
+"""Figures (matplotlib, headless), written as PNG and SVG side by side. Needs the ``[plot]`` extra."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save_figure(figure, out_stem: Path) -> list[Path]:
+    """Write ``out_stem.png`` and ``out_stem.svg``; returns both paths."""
+    written = []
+    for suffix in (".png", ".svg"):
+        path = out_stem.with_suffix(suffix)
+        figure.savefig(path, dpi=150, bbox_inches="tight")
+        written.append(path)
+    _pyplot().close(figure)
+    return written
+
+
+def plot_model_curves(curves: Mapping[float, Mapping[str, np.ndarray]], out_dir: Path) -> list[Path]:
+    """The model lines of Fig. 7 (yield probability by distance) and Fig. 8 (reach without yield)."""
+    plt = _pyplot()
+    written = []
+    for key, ylabel, title, stem in (
+        ("yield_prob", "P(pedestrian yields)", "Model yield probability (Fig. 7 model lines)", "yield_probability"),
+        ("reach_without_yield", "P(reached without yielding)", "Reaching each distance without yielding (Fig. 8)", "reach_without_yield"),
+    ):
+        figure, axes = plt.subplots(figsize=(6.4, 4.0))
+        for u_crash, curve in curves.items():
+            axes.plot(curve["distance_m"], curve[key], marker=".", label=f"$U_{{crash}}$ = {u_crash:g} s")
+        axes.set_xlabel("pedestrian distance to conflict point (m)")
+        axes.set_ylabel(ylabel)
+        axes.set_ylim(-0.02, 1.02)
+        axes.invert_xaxis()
+        axes.set_title(title)
+        axes.grid(alpha=0.3)
+        axes.legend(fontsize="small")
+        written += save_figure(figure, out_dir / stem)
+    return written

@@ -1,0 +1,152 @@
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from chicken_traffic import ChickenInputError, Solution, X, Y, solve, solve_table
+from chicken_traffic.reference import reference_solve
+
+MODEL_MD_P100 = [0.4987, 0.6617, 0.5923, 0.6130, 0.5958, 0.5885, 0.5697, 0.5453, 0.5097, 0.4636]
+MODEL_MD_P3 = [0.4545, 0.4835, 0.3882, 0.3451, 0.2714, 0.2194, 0.1651, 0.1261, 0.0919, 0.0680]
+
+
+@pytest.mark.parametrize(
+    "u_crash, size",
+    [(100.0, 30), (3.0, 20), (1e6, 14), (0.1, 10), ((100.0, 3.0), 18), ((3.0, 100.0), 18), ((7.3, 250.0), 14), ((0.5, 20.0), 10)],
+)
+def test_equals_nashpy_reference_on_every_cell(u_crash, size):
+    fast, reference = solve_table(u_crash, size), reference_solve(u_crash, size)
+    assert np.array_equal(np.isnan(fast.yield_prob), np.isnan(reference.yield_prob))
+    np.testing.assert_allclose(fast.yield_prob, reference.yield_prob, atol=1e-9, rtol=0)
+    # values scale with the penalty; 1e-9 relative to it is the same precision
+    np.testing.assert_allclose(fast.value, reference.value, atol=1e-9 * max(1.0, np.max(u_crash)), rtol=0)
+
+
+def test_model_md_diagonal_numbers():
+    for penalty, expected in ((100.0, MODEL_MD_P100), (3.0, MODEL_MD_P3)):
+        probs, _ = solve(penalty, size=12).diagonal()
+        np.testing.assert_allclose(probs[2:12, Y], expected, atol=5e-5)
+        np.testing.assert_allclose(probs[2:, Y], probs[2:, X], atol=1e-12)
+    assert solve(3.0, size=5).value[2, 2, Y] == pytest.approx(-2.6364, abs=5e-5)
+
+
+@given(penalty=st.floats(0.51, 1e6), u_time=st.floats(0.1, 10.0))
+def test_two_two_closed_form(penalty, u_time):
+    """At (2, 2) the mixed equilibrium is p = (c - t/2) / (2c - t/2) for penalty c > t/2.
+
+    MODEL.md writes it as (u + 0.5) / (2u + 0.5) with u = -c the crash utility and t = 1.
+    """
+    if penalty <= u_time / 2 * 1.01:
+        return
+    p = solve(penalty, size=3, u_time=u_time).yield_prob[2, 2]
+    expected = (penalty - u_time / 2) / (2 * penalty - u_time / 2)
+    np.testing.assert_allclose(p, [expected, expected], rtol=1e-9)
+
+
+def test_cheap_crash_means_no_yielding():
+    """Below c = t/2 crashing at (2, 2) costs less than waiting: FAST dominates."""
+    assert np.all(solve(0.4, size=10).diagonal()[0][2:] == 0)
+
+
+def test_converges_to_half_near_conflict_for_large_penalties():
+    gaps = [abs(solve(c, size=3).yield_prob[2, 2, Y] - 0.5) for c in (10.0, 100.0, 1e4, 1e6)]
+    assert gaps == sorted(gaps, reverse=True)
+    assert gaps[-1] < 1e-6
+
+
+@pytest.mark.parametrize("penalty", [0.1, 3.0, 100.0, 1e6])
+def test_off_diagonal_is_fast_fast_for_equal_penalties(penalty):
+    probs = solve(penalty, size=25).yield_prob
+    off = ~np.eye(25, dtype=bool)
+    off[:2, :] = off[:, :2] = False
+    assert np.all(probs[off] == 0.0)
+
+
+def test_yield_probability_is_set_by_the_other_players_payoffs():
+    """Mixed-equilibrium algebra: at (2, 2) a player's P(SLOW) depends only on the other's penalty."""
+    unequal = solve((3.0, 100.0), size=3).yield_prob[2, 2]  # Y (pedestrian) 3 s, X (vehicle) 100 s
+    assert unequal[X] == pytest.approx(solve(3.0, size=3).yield_prob[2, 2, X], abs=1e-12)
+    assert unequal[Y] == pytest.approx(solve(100.0, size=3).yield_prob[2, 2, Y], abs=1e-12)
+    # so the player who fears the crash more yields *less*: its probabilities come from the other's 3 s
+    assert unequal[X] < unequal[Y]
+
+
+# penalties above u_time, away from the degenerate multiples of u_time / 2
+generic_penalty = st.floats(1.01, 1e5).filter(lambda c: (2 * c) % 1 != 0)
+
+
+@given(c_y=generic_penalty, c_x=generic_penalty)
+def test_diagonal_of_unequal_game_is_made_of_the_symmetric_games(c_y, c_x):
+    """On the whole diagonal each player yields as in the symmetric game with the other's penalty,
+    and gets the value of the symmetric game with its own penalty (penalties >= u_time; below,
+    stage games off the diagonal stop being (FAST, FAST) and the two games mix)."""
+    size = 16
+    probs, values = solve((c_y, c_x), size=size).diagonal()
+    own_y, own_x = solve(c_y, size=size).diagonal(), solve(c_x, size=size).diagonal()
+    np.testing.assert_allclose(probs[2:, Y], own_x[0][2:, Y], atol=1e-9)
+    np.testing.assert_allclose(probs[2:, X], own_y[0][2:, X], atol=1e-9)
+    np.testing.assert_allclose(values[:, Y], own_y[1][:, Y], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(values[:, X], own_x[1][:, X], rtol=1e-9, atol=1e-9)
+
+
+@given(c_y=st.floats(0.6, 1e5), c_x=st.floats(0.6, 1e5), size=st.integers(3, 25))
+def test_probabilities_in_unit_interval_and_values_bounded(c_y, c_x, size):
+    solution = solve((c_y, c_x), size=size)
+    inner = solution.yield_prob[2:, 2:]
+    assert np.all((inner >= 0) & (inner <= 1))
+    # nobody can do worse than crashing after the longest wait, nor better than passing at once
+    assert np.all(solution.value[..., Y] >= -c_y - size) and np.all(solution.value <= 0)
+
+
+def test_cache_returns_the_same_table_and_truncates_larger_ones():
+    big = solve(42.0, size=40)
+    assert solve(42.0, size=40) is big
+    small = solve(42.0, size=12)
+    assert np.shares_memory(small.value, big.value)
+    np.testing.assert_array_equal(small.value, solve_table(42.0, 12).value)
+    np.testing.assert_array_equal(small.yield_prob, solve_table(42.0, 12).yield_prob)
+
+
+def test_tables_are_read_only():
+    with pytest.raises(ValueError):
+        solve(5.0, size=6).yield_prob[3, 3, 0] = 1.0
+
+
+def test_save_load_round_trip(tmp_path):
+    solution = solve((3.0, 100.0), size=15, u_time=0.5)
+    solution.save(tmp_path / "table.npz")
+    loaded = Solution.load(tmp_path / "table.npz")
+    assert loaded.u_crash == (3.0, 100.0) and loaded.u_time == 0.5 and loaded.size == 15
+    np.testing.assert_array_equal(loaded.value, solution.value)
+    np.testing.assert_array_equal(loaded.yield_prob, solution.yield_prob)
+
+
+def test_load_of_something_else_is_a_clear_error(tmp_path):
+    (tmp_path / "x.npz").write_text("not numpy")
+    with pytest.raises(ChickenInputError, match="not a solution table"):
+        Solution.load(tmp_path / "x.npz")
+
+
+@pytest.mark.parametrize(
+    "kwargs, named",
+    [
+        ({"size": 2}, "size"),
+        ({"size": 3.5}, "size"),
+        ({"size": True}, "size"),
+        ({"u_crash": 0.0}, "u_crash"),
+        ({"u_crash": -3.0}, "u_crash"),
+        ({"u_crash": math.nan}, "u_crash"),
+        ({"u_crash": math.inf}, "u_crash"),
+        ({"u_crash": (1.0, 2.0, 3.0)}, "u_crash"),
+        ({"u_crash": (1.0, -2.0)}, r"u_crash\[1\]"),
+        ({"u_crash": "high"}, "u_crash"),
+        ({"u_time": 0.0}, "u_time"),
+        ({"u_time": math.inf}, "u_time"),
+    ],
+)
+def test_bad_parameters_raise_value_error_naming_them(kwargs, named):
+    with pytest.raises(ValueError, match=named) as raised:
+        solve(**{"u_crash": 100.0, "size": 10, **kwargs})
+    assert isinstance(raised.value, ChickenInputError)
