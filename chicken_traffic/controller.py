@@ -142,6 +142,12 @@ class Decision:
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
+    @classmethod
+    def no_game(cls, reason: str) -> Decision:
+        """FAST at full speed, nothing measured: ``reason`` says why."""
+        measured = {f.name: None for f in fields(cls) if f.name not in ("interesting", "action", "speed_multiplier", "reason")}
+        return cls(interesting=False, action=FAST, speed_multiplier=1.0, reason=reason, **measured)
+
 
 @dataclass(frozen=True)
 class BatchDecision:
@@ -399,7 +405,7 @@ class ChickenController:
         at its conflict point; ``pedestrian_index`` says which was chosen (None: no game).
         """
         if len(pedestrians) == 0:
-            return Decision(False, FAST, 1.0, NO_CONFLICT, *([None] * 10))
+            return Decision.no_game(NO_CONFLICT)
         try:
             positions, velocities = zip(*pedestrians)
         except (TypeError, ValueError):
@@ -407,7 +413,7 @@ class ChickenController:
         evaluated, interesting = self._geometry(vehicle_xy, [vehicle_path] * len(positions), positions, velocities)
         if len(interesting) == 0:
             reason = NOT_INTERESTING if np.isfinite(evaluated["vehicle_distance"]).any() else str(evaluated["reason"][0])
-            return Decision(False, FAST, 1.0, reason, *([None] * 10))
+            return Decision.no_game(reason)
         chosen = interesting[np.argmin(evaluated["vehicle_time"][interesting])]
         decision = self._batch(evaluated, *self._draw(evaluated, np.array([chosen])))[chosen]
         return Decision(**{**decision.to_dict(), "pedestrian_index": int(chosen)})
