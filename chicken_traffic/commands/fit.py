@@ -1,0 +1,66 @@
+"""``chicken-traffic fit``: the pedestrians' crash penalty by maximum likelihood, with Fig. 7 and Fig. 8."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "fit",
+        help="fit the pedestrians' crash penalty to observed yields (report.json, Fig. 7, Fig. 8)",
+        description="Filter observations as the paper did (first 2 m of each crossing, repeats in the final box, "
+        "uninteresting states), fit U_crash by maximum likelihood with a profile-likelihood 95%% interval, and "
+        "write report.json, yield_by_distance.csv, profile_likelihood.csv and Fig. 7 / Fig. 8 as PNG and SVG. "
+        "DATA: observation CSV/Parquet files (columns in chicken_traffic.fit), the SUMO runner's decisions.csv, "
+        "or .mcap recordings of /chicken_game_info (one subject each).",
+    )
+    parser.add_argument("data", nargs="+", type=Path, metavar="DATA", help="observation files (.csv, .parquet, .mcap)")
+    parser.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
+    parser.add_argument("--state", choices=["pedestrian", "game"], default="pedestrian",
+                        help="fit at the pedestrian's box count, as the paper (default), or at the state the controller played")
+    parser.add_argument("--skip-first-m", type=float, default=2.0, metavar="M", help="metres dropped at the start of each crossing (default 2)")
+    parser.add_argument("--pedestrian-box", type=float, default=0.2, metavar="M", help="metres per pedestrian box (default 0.2)")
+    parser.add_argument("--vehicle-box", type=float, default=0.08, metavar="M", help="metres per vehicle box (default 0.08)")
+    parser.add_argument("--slow-below", type=float, metavar="M/S",
+                        help="inferred actions: SLOW below this walking speed (default: halfway between SLOW and FAST, 0.3)")
+    parser.add_argument("--u-bounds", type=float, nargs=2, default=(0.6, 1e6), metavar=("LOW", "HIGH"),
+                        help="search range of the penalty in seconds (default 0.6 1e6)")
+    parser.add_argument("--no-plots", action="store_true", help="numbers only (no matplotlib needed)")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from chicken_traffic import fit
+
+    config = {"state": args.state, "skip_first_m": args.skip_first_m, "pedestrian_box": args.pedestrian_box,
+              "vehicle_box": args.vehicle_box, "slow_below_m_s": args.slow_below, "u_bounds": tuple(args.u_bounds)}
+    observations = fit.read_observations(args.data, config)
+    progress = _progress_bar()
+    try:
+        result, counts = fit.fit_observations(observations, config, progress=progress)
+    except KeyboardInterrupt:
+        args.out.mkdir(parents=True, exist_ok=True)
+        fit.write_json(args.out / "report.json", {"complete": False, "recorded": len(observations), "data": [str(p) for p in args.data]})
+        print(f"interrupted: wrote {args.out / 'report.json'} (incomplete)", file=sys.stderr)
+        return 130
+    written = fit.write_fit_outputs(
+        result, counts, args.out, args.pedestrian_box, plots=not args.no_plots, data=[str(p) for p in args.data])
+    low, high = ("open" if result.lower_open else f"{result.ci95[0]:.3g}"), ("open" if result.upper_open else f"{result.ci95[1]:.3g}")
+    verdict = f"U_crash = {result.u_crash_mle:.3g} s, 95% interval [{low}, {high}]" if result.signal else \
+        f"no signal: the best penalty ({result.u_crash_mle:.3g} s) explains the actions no better than a constant yield probability"
+    print(f"{result.status}: {verdict}; {result.n_observations} observations of {counts['recorded']} recorded")
+    for path in written:
+        print(path)
+    return 0
+
+
+def _progress_bar():
+    """tqdm over the likelihood grid, to stderr; None when tqdm is not installed."""
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None
+    return lambda grid: tqdm(grid, desc="likelihood grid", unit="penalty", file=sys.stderr, leave=False)

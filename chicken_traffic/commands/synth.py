@@ -1,0 +1,83 @@
+"""``chicken-traffic synth``: the paper's experiment in simulation, written as fit-ready observations."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from chicken_traffic.errors import ChickenInputError
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "synth",
+        help="simulate the paper's experiment: subjects playing the model against the pod",
+        description="Subjects with crash penalty --u-crash cross 20 times in front of a vehicle with its own penalty "
+        "(100 s as on the pod), with the experiment's layout, speeds, boxes and the experimenter's feedback (vehicle "
+        "starts closer after a pedestrian win, further after a loss). Writes the observation rows the fit reads and "
+        "OUT.summary.json with the share of interesting states and the pedestrian win rate.",
+    )
+    parser.add_argument("--u-crash", type=float, default=3.0, metavar="SECONDS", help="the pedestrians' penalty (default 3)")
+    parser.add_argument("--vehicle-u-crash", type=float, default=100.0, metavar="SECONDS", help="the vehicle's penalty (default 100)")
+    parser.add_argument("--subjects", type=int, default=27, help="number of subjects (default 27)")
+    parser.add_argument("--crossings", type=int, default=20, help="crossings per subject (default 20)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="any other experiment setting (chicken_traffic.experiment.default_config), e.g. speed_noise=0")
+    parser.add_argument("--out", type=Path, required=True, help="observation file, .csv or .parquet")
+    parser.set_defaults(func=run)
+
+
+def _parse_setting(text: str) -> tuple[str, object]:
+    key, sep, value = text.partition("=")
+    if not sep:
+        raise ChickenInputError(f"--set needs KEY=VALUE, got {text!r}")
+    try:
+        return key, json.loads(value)
+    except json.JSONDecodeError:
+        raise ChickenInputError(f"--set {key}: {value!r} is not a number, list or true/false") from None
+
+
+def run(args: argparse.Namespace) -> int:
+    from chicken_traffic import experiment
+
+    if args.out.suffix.lower() not in (".csv", ".parquet"):
+        raise ChickenInputError(f"--out {args.out} must end in .csv or .parquet")
+    config = {"u_crash": args.u_crash, "vehicle_u_crash": args.vehicle_u_crash, "subjects": args.subjects,
+              "crossings": args.crossings, "seed": args.seed}
+    for text in args.set:
+        key, value = _parse_setting(text)
+        config[key] = tuple(value) if isinstance(value, list) else value
+    crossings, complete = [], True
+    simulation = experiment.simulate(config)  # validates the settings before anything runs
+    try:
+        for crossing in _progress(simulation, args.crossings):
+            crossings.append(crossing)
+    except KeyboardInterrupt:
+        complete = False
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    experiment.write_observations(experiment.collect_rows(crossings), args.out)
+    summary = experiment.summarise(crossings, config, complete)
+    summary_path = args.out.with_suffix(".summary.json")
+    summary_path.write_text(json.dumps(summary, indent=2) + "\n")
+    if complete:
+        paper = summary["paper"]
+        print(f"interesting states: {summary['interesting_share']:.1%} of recorded rows after filtering "
+              f"({summary['interesting_share_unfiltered']:.1%} before; paper {paper['interesting_share']:.0%}); "
+              f"pedestrian won {summary['pedestrian_win_rate']:.0%} of them (+-{summary['pedestrian_win_rate_sd_per_subject']:.0%} "
+              f"per subject; paper 57% +-8%); crossings won {summary['crossings_won_by_pedestrian']:.0%}, crashes {summary['crash_rate']:.1%}")
+    else:
+        print(f"interrupted after {len(crossings)} crossings: wrote what was played (incomplete)", file=sys.stderr)
+    print(args.out)
+    print(summary_path)
+    return 0 if complete else 130
+
+
+def _progress(iterable, total: int):
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return iterable
+    return tqdm(iterable, total=total, desc="crossings", file=sys.stderr, leave=False)

@@ -1,0 +1,260 @@
+"""The paper's experiment in simulation (section 2.5): subjects play Sequential Chicken with a pod.
+
+Each subject walks ``crossings`` times towards a conflict point while the vehicle drives
+orthogonally towards it. Every ``decision_period_s`` (0.5 s, as on the pod) both agents decide
+with the core :class:`ChickenController` from their distances to the conflict point: the
+simulated pedestrian (``role="pedestrian"``) with its own penalty ``u_crash``, the vehicle
+(``role="vehicle"``) with ``vehicle_u_crash`` (100 s, as on the pod). SLOW halves an agent's
+speed until the next decision.
+
+Each player solves the *symmetric* game with its own penalty, i.e. assumes the other shares it
+(the pod's controller did; the paper's fit assumes it of the pedestrians). Why: in the
+asymmetric game a player's mixed-equilibrium yield probabilities are fixed by the *other*
+player's penalty, so a pedestrian that knew the vehicle's 100 s would yield exactly like a
+100 s pedestrian whatever its own penalty, and its penalty could not be fitted from its actions.
+
+Layout and protocol: pedestrian start uniform in ``pedestrian_start_m`` (6-8 m), vehicle start
+4.3 m; pedestrians accelerate over their first ``acceleration_m`` (from ``start_speed_factor`` of
+their speed; the reason the fit drops the first 2 m) and vary their walking speed by a relative
+``speed_noise`` each decision period. The crossing is won by whoever reaches the conflict point
+first; arriving within the pass time of each other is a crash (the experimenter aborts, the
+crossing failed: a pedestrian loss). After a pedestrian win the vehicle starts ``feedback_step_m``
+closer, after a loss as much further away (within ``vehicle_start_range_m``).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from chicken_traffic.controller import ChickenController
+from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.fit import filter_observations, observations_from_columns
+
+OBSERVATION_COLUMNS = (
+    "subject", "crossing", "time_s", "pedestrian_distance_m", "vehicle_distance_m", "pedestrian_boxes", "vehicle_boxes",
+    "game_boxes", "interesting", "pedestrian_action", "vehicle_action", "pedestrian_yield_prob", "vehicle_yield_prob",
+)
+PAPER_INTERESTING_SHARE = 572 / 5773
+PAPER_PEDESTRIAN_WIN_RATE = 0.57
+
+
+def default_config() -> dict[str, Any]:
+    """Every setting of the simulated experiment and its default (the paper's numbers)."""
+    return {
+        "u_crash": 3.0,  # s, the pedestrians' penalty
+        "vehicle_u_crash": 100.0,  # s, the pod's
+        "subjects": 27,
+        "crossings": 20,
+        "seed": 0,
+        "pedestrian_start_m": (6.0, 8.0),
+        "vehicle_start_m": 4.3,
+        "feedback_step_m": 0.2,
+        "vehicle_start_range_m": (1.0, 8.0),
+        "decision_period_s": 0.5,
+        "pedestrian_fast_speed": 0.4,  # m/s, walking one foot per tile
+        "vehicle_fast_speed": 0.2,  # m/s, the pod's firmware limit
+        "pedestrian_box": 0.2,
+        "vehicle_box": 0.08,
+        "slow_multiplier": 0.5,
+        "acceleration_m": 2.0,
+        "start_speed_factor": 0.5,
+        "speed_noise": 0.1,
+        "max_time_s": 120.0,
+    }
+
+
+def _settings(config: Mapping[str, Any] | None) -> dict[str, Any]:
+    settings = default_config()
+    unknown = sorted(set(config or {}) - set(settings))
+    if unknown:
+        raise ChickenInputError(f"unknown experiment setting(s) {', '.join(unknown)}; allowed: {', '.join(settings)}")
+    settings.update(config or {})
+    for name in ("subjects", "crossings"):
+        value = settings[name]
+        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 100000:
+            raise ChickenInputError(f"{name} must be an integer in [1, 100000], got {value!r}")
+    if isinstance(settings["seed"], bool) or not isinstance(settings["seed"], int) or settings["seed"] < 0:
+        raise ChickenInputError(f"seed must be a non-negative integer, got {settings['seed']!r}")
+    for name in ("u_crash", "vehicle_u_crash", "vehicle_start_m", "feedback_step_m", "decision_period_s", "pedestrian_fast_speed",
+                 "vehicle_fast_speed", "pedestrian_box", "vehicle_box", "start_speed_factor", "max_time_s"):
+        value = settings[name]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (0 < value < math.inf):
+            raise ChickenInputError(f"{name} must be a number > 0 and finite, got {value!r}")
+    for name in ("acceleration_m", "speed_noise"):
+        if not (isinstance(settings[name], (int, float)) and 0 <= settings[name] < math.inf):
+            raise ChickenInputError(f"{name} must be a number >= 0, got {settings[name]!r}")
+    for name in ("pedestrian_start_m", "vehicle_start_range_m"):
+        low, high = settings[name]
+        if not 0 < low <= high < math.inf:
+            raise ChickenInputError(f"{name} must be (low, high) with 0 < low <= high, got {settings[name]!r}")
+    if not 0 < settings["slow_multiplier"] <= 1:
+        raise ChickenInputError(f"slow_multiplier must be in (0, 1], got {settings['slow_multiplier']!r}")
+    return settings
+
+
+@dataclass(frozen=True)
+class Crossing:
+    """One crossing of every subject: its decision rows and outcomes, arrays of shape (subjects,)."""
+
+    index: int
+    rows: dict[str, np.ndarray]
+    pedestrian_won: np.ndarray
+    crashed: np.ndarray
+    vehicle_start_m: np.ndarray
+
+
+def simulate(config: Mapping[str, Any] | None = None) -> Iterator[Crossing]:
+    """Play the experiment, yielding one :class:`Crossing` (all subjects at once) at a time.
+
+    Settings are checked at once (``ChickenInputError``), before the first crossing is played.
+    """
+    return _crossings(_settings(config))
+
+
+def _crossings(cfg: Mapping[str, Any]) -> Iterator[Crossing]:
+    rng = np.random.default_rng(cfg["seed"])
+    seeds = rng.integers(2**32, size=2)
+    shared = {key: cfg[key] for key in ("pedestrian_fast_speed", "vehicle_fast_speed", "pedestrian_box", "vehicle_box", "slow_multiplier")}
+    pedestrian = ChickenController(role="pedestrian", u_crash=cfg["u_crash"], seed=int(seeds[0]), **shared)
+    vehicle = ChickenController(role="vehicle", u_crash=cfg["vehicle_u_crash"], seed=int(seeds[1]), **shared)
+    vehicle_start = np.full(cfg["subjects"], float(cfg["vehicle_start_m"]))
+    for index in range(cfg["crossings"]):
+        rows, arrival = _play_crossing(cfg, rng, pedestrian, vehicle, vehicle_start, index)
+        crashed = np.abs(arrival[0] - arrival[1]) < pedestrian.config.effective_pass_time
+        won = (arrival[0] < arrival[1]) & ~crashed
+        yield Crossing(index, rows, won, crashed, vehicle_start.copy())
+        low, high = cfg["vehicle_start_range_m"]
+        vehicle_start = np.clip(vehicle_start + np.where(won, -1.0, 1.0) * cfg["feedback_step_m"], low, high)
+
+
+def _play_crossing(cfg: Mapping[str, Any], rng: np.random.Generator, pedestrian: ChickenController, vehicle: ChickenController,
+                   vehicle_start: np.ndarray, index: int) -> tuple[dict[str, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """Step one crossing of all subjects to its end; returns the pedestrians' decision rows and
+    the (pedestrian, vehicle) arrival times at the conflict point (inf: never arrived)."""
+    subjects, dt = cfg["subjects"], cfg["decision_period_s"]
+    start = rng.uniform(*cfg["pedestrian_start_m"], size=subjects)
+    distance = np.stack([start, vehicle_start.astype(float)])  # (pedestrian, vehicle) x subjects
+    arrival = np.full((2, subjects), np.inf)
+    fast = np.array([[cfg["pedestrian_fast_speed"]], [cfg["vehicle_fast_speed"]]])
+    blocks: list[dict[str, np.ndarray]] = []
+    time = 0.0
+    while time < cfg["max_time_s"] and not np.all(np.isfinite(arrival)):
+        approaching = distance > 0
+        conflict = approaching[0] & approaching[1]
+        vehicle_distance, pedestrian_distance = (np.where(conflict, d, np.nan) for d in (distance[1], distance[0]))
+        ped = pedestrian.decide_distances(vehicle_distance, pedestrian_distance)
+        car = vehicle.decide_distances(vehicle_distance, pedestrian_distance)
+        walking = approaching[0]
+        blocks.append(_rows(index, time, distance, ped, car, walking, cfg["pedestrian_box"]))
+
+        travelled = start - distance[0]
+        warm_up = np.minimum(travelled / cfg["acceleration_m"], 1.0) if cfg["acceleration_m"] > 0 else 1.0
+        pace = cfg["start_speed_factor"] + (1 - cfg["start_speed_factor"]) * warm_up
+        noise = np.clip(1 + cfg["speed_noise"] * rng.standard_normal(subjects), 0.5, 1.5)
+        speed = fast * np.stack([ped.speed_multiplier * pace * noise, car.speed_multiplier])
+        moved = distance - speed * dt
+        reached = approaching & (moved <= 0) & ~np.isfinite(arrival)
+        arrival = np.where(reached, time + distance / speed, arrival)
+        distance = moved
+        time += dt
+    rows = {key: np.concatenate([block[key] for block in blocks]) for key in OBSERVATION_COLUMNS}
+    return rows, (arrival[0], arrival[1])
+
+
+def _rows(index: int, time: float, distance: np.ndarray, ped: Any, car: Any, walking: np.ndarray, pedestrian_box: float) -> dict[str, np.ndarray]:
+    """The decision rows of the subjects still walking to the conflict point; a vehicle that
+    has passed it has a negative distance and box count -1."""
+    subjects = np.flatnonzero(walking)
+    return {
+        "subject": subjects,
+        "crossing": np.full(len(subjects), index),
+        "time_s": np.full(len(subjects), time),
+        "pedestrian_distance_m": distance[0, subjects],
+        "vehicle_distance_m": distance[1, subjects],
+        "pedestrian_boxes": np.floor(distance[0, subjects] / pedestrian_box).astype(np.int64),
+        "vehicle_boxes": car.vehicle_boxes[subjects],
+        "game_boxes": ped.game_boxes[subjects],
+        "interesting": ped.interesting[subjects],
+        "pedestrian_action": ped.action[subjects],
+        "vehicle_action": car.action[subjects],
+        "pedestrian_yield_prob": ped.pedestrian_yield_prob[subjects],
+        "vehicle_yield_prob": car.vehicle_yield_prob[subjects],
+    }
+
+
+def collect_rows(crossings: list[Crossing]) -> dict[str, np.ndarray]:
+    """All decision rows of the played crossings, in the observation columns."""
+    if not crossings:
+        return {key: np.zeros(0) for key in OBSERVATION_COLUMNS}
+    return {key: np.concatenate([c.rows[key] for c in crossings]) for key in OBSERVATION_COLUMNS}
+
+
+def summarise(crossings: list[Crossing], config: Mapping[str, Any] | None = None, complete: bool = True) -> dict[str, Any]:
+    """The experiment's numbers as the paper reports them, next to the paper's.
+
+    ``interesting_share``: interesting rows left after the paper's filtering over all recorded
+    rows (the paper: 572 of 5773); ``pedestrian_win_rate``: share of those interesting states
+    whose crossing the pedestrian won (the paper: 57%, +-8% per subject); ``slow_share``: of
+    those, the pedestrian chose SLOW (the paper: 26%).
+    """
+    cfg = _settings(config)
+    summary: dict[str, Any] = {"complete": complete, "crossings_played": len(crossings), "settings": {k: v for k, v in cfg.items()}}
+    rows = collect_rows(crossings)
+    if not crossings or not len(rows["time_s"]):
+        return summary
+    won = np.stack([c.pedestrian_won for c in crossings])  # (crossings, subjects)
+    crashed = np.stack([c.crashed for c in crossings])
+    kept, counts = filter_observations(observations_from_columns(rows), {"pedestrian_box": cfg["pedestrian_box"], "vehicle_box": cfg["vehicle_box"]})
+    subject, crossing = kept.subject.astype(int), kept.crossing.astype(int)
+    kept_won = won[crossing, subject]
+    per_subject = [kept_won[subject == s].mean() for s in np.unique(subject)]
+    summary.update({
+        "recorded_rows": int(len(rows["time_s"])),
+        "interesting_rows": int(np.sum(rows["interesting"])),
+        "interesting_share_unfiltered": float(np.mean(rows["interesting"])),
+        "interesting_after_filtering": len(kept),
+        "interesting_share": len(kept) / len(rows["time_s"]),
+        "pedestrian_win_rate": float(kept_won.mean()) if len(kept) else None,
+        "pedestrian_win_rate_sd_per_subject": float(np.std(per_subject)) if per_subject else None,
+        "crossings_won_by_pedestrian": float(won.mean()),
+        "crash_rate": float(crashed.mean()),
+        "slow_share": float(kept.slow.mean()) if len(kept) else None,
+        "filter_counts": counts,
+        "paper": {"interesting_share": PAPER_INTERESTING_SHARE, "pedestrian_win_rate": PAPER_PEDESTRIAN_WIN_RATE,
+                  "pedestrian_win_rate_sd_per_subject": 0.08, "slow_share": 150 / 572},
+    })
+    return summary
+
+
+def write_observations(rows: Mapping[str, np.ndarray], path: str | Path) -> None:
+    """Write decision rows as the fit's observation columns: ``.csv`` or ``.parquet`` (pyarrow)."""
+    path = Path(path)
+    columns = {key: rows[key] for key in OBSERVATION_COLUMNS}
+    if path.suffix.lower() == ".parquet":
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        pq.write_table(pa.table({k: v.tolist() for k, v in columns.items()}), path)
+        return
+    if path.suffix.lower() != ".csv":
+        raise ChickenInputError(f"output {path} must end in .csv or .parquet")
+    with path.open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(OBSERVATION_COLUMNS)
+        formatted = [_text(columns[key]) for key in OBSERVATION_COLUMNS]
+        writer.writerows(zip(*formatted))
+
+
+def _text(values: np.ndarray) -> list[str]:
+    if values.dtype.kind == "f":
+        return ["" if not np.isfinite(v) else f"{v:.6g}" for v in values]
+    if values.dtype.kind == "b":
+        return ["true" if v else "false" for v in values]
+    return [str(v) for v in values]
