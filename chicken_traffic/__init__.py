@@ -6,6 +6,7 @@ in their own modules and import their heavy dependencies themselves.
 
 from chicken_traffic.controller import BatchDecision, ChickenController, ControllerConfig, Decision
 from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.highway.registration import register_gymnasium_envs
 from chicken_traffic.solver import X, Y, Solution, solve, solve_table
 
 __all__ = [
@@ -21,3 +22,6 @@ __all__ = [
     "solve_table",
 ]
 __version__ = "0.1.0"
+
+# gymnasium.make("chicken_traffic/Crosswalk-v0") after this import; a no-op without gymnasium
+register_gymnasium_envs()

@@ -1,0 +1,67 @@
+"""IDM traffic with Chicken speed modulation, on highway-env's IDMVehicle."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from highway_env.vehicle.behavior import IDMVehicle
+
+
+def safe_multiplier(value: Any) -> float:
+    """``value`` as a speed multiplier in [0, 1]; anything that is not a finite number gives 1.0.
+
+    1.0 is "no modulation": the plain IDM command. Values above 1 are capped at 1, so a bad
+    multiplier can never make a vehicle faster than the command it modulates.
+    """
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        return 1.0
+    return min(max(number, 0.0), 1.0) if math.isfinite(number) else 1.0
+
+
+class ChickenIDMVehicle(IDMVehicle):
+    """An IDM vehicle whose longitudinal command is modulated by a Chicken decision.
+
+    Every frame highway-env's IDM/MOBIL computes the plain command (acceleration and steering).
+    With ``speed_multiplier`` m < 1 (SLOW: 0.5) the acceleration becomes
+    ``min(plain, IDM acceleration towards m * target_speed)`` in the same lane(s).
+
+    Invariants: the applied acceleration is never above the plain IDM command of the same frame
+    (the min), steering and lane choice are exactly IDM/MOBIL's, and ``speed_multiplier`` is always
+    in [0, 1] whatever is assigned to it (see :func:`safe_multiplier`). Lane changes are off by
+    default (``enable_lane_change=False``): traffic keeps its lane through the crosswalk.
+    """
+
+    def __init__(self, road, position, heading: float = 0, speed: float = 0, target_lane_index=None,
+                 target_speed: float | None = None, route=None, enable_lane_change: bool = False, timer: float | None = None) -> None:
+        super().__init__(road, position, heading, speed, target_lane_index, target_speed, route, enable_lane_change, timer)
+        self._speed_multiplier = 1.0
+
+    @property
+    def speed_multiplier(self) -> float:
+        return self._speed_multiplier
+
+    @speed_multiplier.setter
+    def speed_multiplier(self, value: Any) -> None:
+        self._speed_multiplier = safe_multiplier(value)
+
+    def act(self, action: dict | str | None = None) -> None:
+        """The plain IDM/MOBIL action, its acceleration lowered to the modulated IDM one when SLOW."""
+        super().act(action)
+        if self.crashed or self._speed_multiplier >= 1.0:
+            return
+        self.action["acceleration"] = min(float(self.action["acceleration"]), self._modulated_acceleration())
+
+    def _modulated_acceleration(self) -> float:
+        """IDM acceleration towards ``speed_multiplier * target_speed``, current and target lane."""
+        commanded = self.target_speed
+        self.target_speed = commanded * self._speed_multiplier
+        try:
+            lanes = {self.lane_index, self.target_lane_index}
+            acceleration = min(self.acceleration(self, *self.road.neighbour_vehicles(self, lane)) for lane in lanes)
+        finally:
+            self.target_speed = commanded
+        return float(np.clip(acceleration, -self.ACC_MAX, self.ACC_MAX))
