@@ -233,6 +233,18 @@ def summarise(crossings: list[Crossing], config: Mapping[str, Any] | None = None
     return summary
 
 
+def summary_text(summary: Mapping[str, Any]) -> str:
+    """One line with the experiment's numbers next to the paper's (n/a where nothing was seen)."""
+    def share(key: str, digits: int = 0) -> str:
+        value = summary.get(key)
+        return "n/a" if value is None else f"{value:.{digits}%}"
+
+    return (f"interesting states: {share('interesting_share', 1)} of recorded rows after filtering "
+            f"({share('interesting_share_unfiltered', 1)} before; paper 9.9%); pedestrian won {share('pedestrian_win_rate')} of them "
+            f"(+-{share('pedestrian_win_rate_sd_per_subject')} per subject; paper 57% +-8%); SLOW in {share('slow_share')} of them "
+            f"(paper 26%); crossings won {share('crossings_won_by_pedestrian')}, crashes {share('crash_rate', 1)}")
+
+
 def write_observations(rows: Mapping[str, np.ndarray], path: str | Path) -> None:
     """Write decision rows as the fit's observation columns: ``.csv`` or ``.parquet`` (pyarrow)."""
     path = Path(path)

@@ -637,7 +637,7 @@ def _golden_max(f: Callable[[float], float], a: float, b: float, best_x: float, 
     return (x, fx) if fx >= best_f else (best_x, best_f)
 
 
-def _interval_end(f: Callable[[float], float], grid: np.ndarray, values: np.ndarray, best: int, best_x: float, threshold: float, step: int, tolerance: float = 1e-3) -> tuple[float, bool]:
+def _interval_end(f: Callable[[float], float], grid: np.ndarray, values: np.ndarray, best: int, best_x: float, threshold: float, step: int, tolerance: float = 1e-5) -> tuple[float, bool]:
     """Where ``f`` first falls below ``threshold`` walking from the maximum by ``step``; open if never."""
     index = best + step
     while 0 <= index < len(grid) and values[index] >= threshold:

@@ -63,11 +63,7 @@ def run(args: argparse.Namespace) -> int:
     summary_path = args.out.with_suffix(".summary.json")
     summary_path.write_text(json.dumps(summary, indent=2) + "\n")
     if complete:
-        paper = summary["paper"]
-        print(f"interesting states: {summary['interesting_share']:.1%} of recorded rows after filtering "
-              f"({summary['interesting_share_unfiltered']:.1%} before; paper {paper['interesting_share']:.0%}); "
-              f"pedestrian won {summary['pedestrian_win_rate']:.0%} of them (+-{summary['pedestrian_win_rate_sd_per_subject']:.0%} "
-              f"per subject; paper 57% +-8%); crossings won {summary['crossings_won_by_pedestrian']:.0%}, crashes {summary['crash_rate']:.1%}")
+        print(experiment.summary_text(summary))
     else:
         print(f"interrupted after {len(crossings)} crossings: wrote what was played (incomplete)", file=sys.stderr)
     print(args.out)

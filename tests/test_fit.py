@@ -1,0 +1,220 @@
+"""The fit: likelihood, maximum, profile interval, no-signal verdict, the paper's filtering, inputs."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from chicken_traffic.cli import main
+from chicken_traffic.controller import ChickenController
+from chicken_traffic.curves import diagonal_yield_prob
+from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.fit import (
+    CHI2_1DOF_95,
+    PAPER_CANDIDATES,
+    BoxCounts,
+    filter_observations,
+    fit_observations,
+    fit_report,
+    fit_u_crash,
+    log_likelihood,
+    observations_from_columns,
+    read_observations,
+)
+
+
+def model_draws(u_crash: float, count: int, seed: int, far: int = 25) -> tuple[np.ndarray, np.ndarray]:
+    """States n uniform in 2..far and actions drawn from the symmetric game's yield probability."""
+    rng = np.random.default_rng(seed)
+    boxes = rng.integers(2, far + 1, size=count)
+    return boxes, rng.random(count) < diagonal_yield_prob(u_crash, boxes)
+
+
+def test_log_likelihood_is_the_bernoulli_sum_over_observations():
+    boxes, slow = model_draws(3.0, 500, seed=1)
+    p = diagonal_yield_prob(10.0, boxes)
+    direct = sum(math.log(q) if s else math.log(1 - q) for q, s in zip(p, slow))
+    assert log_likelihood(10.0, BoxCounts.of(boxes, slow)) == pytest.approx(direct, rel=1e-12)
+
+
+def test_fit_finds_the_maximum_and_the_interval_where_the_likelihood_drops_by_half_the_chi_square_quantile():
+    boxes, slow = model_draws(3.0, 4000, seed=2)
+    result = fit_u_crash(boxes, slow)
+    counts = BoxCounts.of(boxes, slow)
+    assert result.status == "fitted" and result.signal
+    assert result.ci95[0] < 3.0 < result.ci95[1]
+    assert result.ci95[0] < result.u_crash_mle < result.ci95[1]
+    assert result.log_likelihood >= result.profile_log_likelihood.max() - 1e-9
+    for u in (result.u_crash_mle * 0.97, result.u_crash_mle * 1.03):
+        assert log_likelihood(u, counts) <= result.log_likelihood + 1e-9
+    for end in result.ci95:
+        assert log_likelihood(end, counts) == pytest.approx(result.log_likelihood - CHI2_1DOF_95 / 2, abs=0.02)
+    assert set(result.candidates) == set(PAPER_CANDIDATES)
+    assert result.candidates[3.0] > result.candidates[100.0]
+    assert result.n_observations == 4000
+
+
+def test_more_data_narrows_the_interval():
+    narrow = fit_u_crash(*model_draws(10.0, 8000, seed=3))
+    wide = fit_u_crash(*model_draws(10.0, 800, seed=3))
+    assert narrow.ci95[1] / narrow.ci95[0] < wide.ci95[1] / wide.ci95[0]
+
+
+@pytest.mark.parametrize("p_slow", [0.5, 0.6, 0.2])
+def test_random_actions_have_no_signal(p_slow):
+    rng = np.random.default_rng(4)
+    boxes = rng.integers(2, 26, size=3000)
+    result = fit_u_crash(boxes, rng.random(3000) < p_slow)
+    report = fit_report(result)
+    assert result.status == "no-signal" and not result.signal
+    assert report["u_crash_best"] is None and report["u_crash_ci95"] == [None, None]
+    assert report["likelihood_ratio_vs_constant"] < CHI2_1DOF_95
+
+
+def test_all_fast_or_all_slow_fits_without_warnings_and_says_no_signal():
+    boxes = np.arange(2, 30).repeat(10)
+    for slow in (np.zeros(len(boxes), bool), np.ones(len(boxes), bool)):
+        result = fit_u_crash(boxes, slow)
+        assert result.status == "no-signal" and np.isfinite(result.log_likelihood)
+
+
+def test_an_interval_reaching_the_search_bound_is_reported_open():
+    boxes, slow = model_draws(1e4, 300, seed=5, far=8)  # 1e3..1e6 are indistinguishable this close
+    result = fit_u_crash(boxes, slow, {"u_bounds": (0.6, 1e6)})
+    assert result.upper_open
+    report = fit_report(result)
+    assert report["u_crash_ci95"][1] is None
+
+
+def test_fit_rejects_bad_input():
+    with pytest.raises(ChickenInputError, match="no observations"):
+        fit_u_crash(np.zeros(0, int), np.zeros(0, bool))
+    with pytest.raises(ChickenInputError, match="n >= 2"):
+        fit_u_crash(np.array([1, 2]), np.array([True, False]))
+    with pytest.raises(ChickenInputError, match="u_bounds"):
+        fit_u_crash(np.array([2, 3]), np.array([True, False]), {"u_bounds": (0.1, 10)})
+    with pytest.raises(ChickenInputError, match="unknown fit setting"):
+        fit_u_crash(np.array([2, 3]), np.array([True, False]), {"bounds": (1, 10)})
+
+
+def crossing_rows(distances, actions, interesting, subject="a", crossing=1, period=0.5):
+    return {
+        "subject": [subject] * len(distances),
+        "crossing": [crossing] * len(distances),
+        "time_s": [period * i for i in range(len(distances))],
+        "pedestrian_distance_m": list(distances),
+        "pedestrian_action": list(actions),
+        "interesting": list(interesting),
+    }
+
+
+def test_filtering_drops_the_first_two_metres_repeats_in_the_final_box_and_uninteresting_states():
+    # 7.0 m down to 0.6 m in 0.4 m steps, then three more rows waiting in the final box (box 3)
+    distances = [7.0 - 0.4 * i for i in range(17)] + [0.6, 0.6, 0.6]
+    interesting = ["true"] * len(distances)
+    interesting[10] = "false"
+    rows = crossing_rows(distances, ["FAST"] * 16 + ["SLOW"] * 4, interesting)
+    kept, counts = filter_observations(observations_from_columns(rows))
+    assert counts["first_2m"] == 5  # 7.0, 6.6, 6.2, 5.8, 5.4 are within 2 m of the start
+    assert counts["final_box_repeats"] == 3
+    assert counts["not_interesting"] == 1
+    assert counts["no_prediction"] == 0 and counts["kept"] == len(kept) == 11
+    assert kept.pedestrian_distance_m.max() == pytest.approx(5.0)
+    assert np.sum(kept.pedestrian_boxes == 3) == 1
+
+
+@given(st.lists(st.tuples(st.integers(0, 3), st.floats(0.0, 9.0), st.booleans(), st.booleans()), min_size=1, max_size=60))
+def test_filter_counts_add_up_to_the_recorded_rows(rows):
+    columns = {
+        "subject": ["s"] * len(rows), "crossing": [r[0] for r in rows], "time_s": list(range(len(rows))),
+        "pedestrian_distance_m": [r[1] for r in rows], "interesting": [r[2] for r in rows],
+        "pedestrian_action": ["SLOW" if r[3] else "FAST" for r in rows],
+    }
+    kept, counts = filter_observations(observations_from_columns(columns))
+    removed = sum(v for k, v in counts.items() if k not in ("recorded", "kept"))
+    assert counts["recorded"] == len(rows) and removed + counts["kept"] == len(rows)
+    assert np.all(kept.interesting) and np.all(kept.pedestrian_boxes >= 2)
+
+
+def test_raw_tracks_get_the_controllers_interesting_flag_and_actions_inferred_from_speed():
+    # pedestrian at 0.4 m/s (FAST) except two periods at 0.2 m/s (SLOW); vehicle 0.2 m/s
+    speeds = [0.4] * 6 + [0.2, 0.2] + [0.4] * 6
+    pedestrian = np.concatenate([[6.0], 6.0 - np.cumsum(np.array(speeds) * 0.5)])
+    vehicle = 3.1 - 0.1 * np.arange(len(pedestrian))
+    rows = {"subject": ["x"] * len(pedestrian), "crossing": [0] * len(pedestrian), "time": list(0.5 * np.arange(len(pedestrian))),
+            "pedestrian_distance_m": list(pedestrian), "vehicle_distance_m": list(vehicle)}
+    observations = observations_from_columns(rows)
+    expected = ChickenController().decide_distances(vehicle, pedestrian)
+    assert np.array_equal(observations.interesting, expected.interesting)
+    assert observations.interesting.any() and not observations.interesting.all()
+    assert list(observations.slow[:-1]) == [s < 0.3 for s in speeds]
+    assert list(observations.action_known) == [True] * len(speeds) + [False]
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"pedestrian_action": ["WALK"] * 3}, "pedestrian_action, row 1"),
+    ({"pedestrian_distance_m": ["1", "x", "2"]}, "pedestrian_distance_m, row 2"),
+    ({"interesting": ["maybe"] * 3}, "interesting, row 1"),
+    ({"time_s": None}, "subject, crossing and time_s"),
+])
+def test_bad_columns_are_named(change, message):
+    rows = crossing_rows([3.0, 2.0, 1.0], ["FAST"] * 3, ["true"] * 3)
+    for key, value in change.items():
+        if value is None:
+            del rows[key]
+        else:
+            rows[key] = value
+    with pytest.raises(ChickenInputError, match=message):
+        observations_from_columns(rows)
+
+
+def test_fit_command_writes_report_figures_and_tables(tmp_path, capsys):
+    boxes, slow = model_draws(3.0, 2000, seed=6)
+    data = tmp_path / "obs.csv"
+    lines = ["subject,crossing,time_s,pedestrian_boxes,pedestrian_action,interesting"]
+    lines += [f"s{i % 27},{i},0.0,{b},{'SLOW' if s else 'FAST'},1" for i, (b, s) in enumerate(zip(boxes, slow))]
+    data.write_text("\n".join(lines) + "\n")
+    assert main(["fit", str(data), "--out", str(tmp_path / "fit"), "--skip-first-m", "0"]) == 0
+    report = json.loads((tmp_path / "fit" / "report.json").read_text())
+    assert report["complete"] and report["status"] == "fitted" and report["n_observations"] == 2000
+    assert len(report["u_crash_ci95"]) == 2 and report["u_crash_ci95"][0] < 3 < report["u_crash_ci95"][1]
+    assert report["u_crash_ci95"][0] < report["u_crash_best"] < report["u_crash_ci95"][1]
+    assert set(report["candidates_log_likelihood"]) == {"2", "3", "10", "100", "1000", "10000", "1e+06"}
+    for stem in ("fig7_yield_probability", "fig8_reach_without_yield"):
+        assert (tmp_path / "fit" / f"{stem}.png").stat().st_size > 1000
+        assert (tmp_path / "fit" / f"{stem}.svg").read_text().lstrip().startswith("<?xml")
+    table = (tmp_path / "fit" / "yield_by_distance.csv").read_text().splitlines()
+    assert table[0].startswith("boxes,distance_m,n,slow,yield_prob") and len(table) == 1 + len(set(boxes))
+    assert "fitted: U_crash" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("args, message", [
+    (["fit", "missing.csv", "--out", "o"], "missing.csv"),
+    (["fit", "data.txt", "--out", "o"], "unknown data format .txt"),
+    (["fit", "empty.csv", "--out", "o"], "empty file"),
+])
+def test_fit_command_bad_input_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys, args, message):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "data.txt").write_text("x\n")
+    (tmp_path / "empty.csv").write_text("")
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+
+
+def test_parquet_and_csv_give_the_same_observations(tmp_path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    rows = crossing_rows([6.0 - 0.2 * i for i in range(25)], ["FAST", "SLOW"] * 12 + ["FAST"], ["1"] * 25)
+    (tmp_path / "a.csv").write_text("\n".join([",".join(rows)] + [",".join(str(v) for v in r) for r in zip(*rows.values())]) + "\n")
+    typed = {**rows, "interesting": [True] * 25}
+    pq.write_table(pa.table(typed), tmp_path / "a.parquet")
+    from_csv, from_parquet = read_observations(tmp_path / "a.csv"), read_observations(tmp_path / "a.parquet")
+    assert np.array_equal(from_csv.slow, from_parquet.slow) and np.allclose(from_csv.pedestrian_distance_m, from_parquet.pedestrian_distance_m)
+    assert fit_observations(from_csv)[1] == fit_observations(from_parquet)[1]

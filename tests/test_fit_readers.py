@@ -1,0 +1,121 @@
+"""The fit reads the SUMO runner's decisions.csv and /chicken_game_info .mcap recordings."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap_ros2.writer import Writer
+
+from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.experiment import collect_rows, simulate
+from chicken_traffic.fit import GAME_INFO_TOPIC, fit_observations, observations_from_columns, read_game_info_columns, read_observations
+
+GAME_INFO_MSG = Path(__file__).resolve().parents[1] / "vehicle_io" / "msg" / "GameInfo.msg"
+SUMO_COLUMNS = ["time_s", "interaction_id", "vehicle_id", "pedestrian_id", "vehicle_distance_m", "pedestrian_distance_m",
+                "vehicle_boxes", "pedestrian_boxes", "interesting", "vehicle_yield_prob", "pedestrian_yield_prob",
+                "vehicle_action", "pedestrian_action"]
+# The dependencies of GameInfo, appended the way ros2 bags store a message definition.
+DEPENDENCIES = {
+    "std_msgs/Header": "builtin_interfaces/Time stamp\nstring frame_id\n",
+    "builtin_interfaces/Time": "int32 sec\nuint32 nanosec\n",
+    "geometry_msgs/Pose": "Point position\nQuaternion orientation\n",
+    "geometry_msgs/Point": "float64 x\nfloat64 y\nfloat64 z\n",
+    "geometry_msgs/Quaternion": "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n",
+}
+
+
+@pytest.fixture(scope="module")
+def played():
+    """A simulated experiment (pedestrians' penalty 10 s), its decision rows as columns."""
+    return collect_rows(list(simulate({"u_crash": 10.0, "subjects": 27, "crossings": 20, "seed": 3, "speed_noise": 0.0})))
+
+
+def write_sumo_decisions(rows, path):
+    """The rows in the SUMO runner's decisions.csv format: one interaction per crossing."""
+    with path.open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(SUMO_COLUMNS)
+        for i in range(len(rows["time_s"])):
+            subject, crossing = rows["subject"][i], rows["crossing"][i]
+            writer.writerow([
+                rows["time_s"][i] + 1000.0 * crossing, f"ped{subject}_x{crossing}", "pod", f"ped{subject}",
+                rows["vehicle_distance_m"][i] if rows["vehicle_distance_m"][i] > 0 else "", rows["pedestrian_distance_m"][i],
+                rows["vehicle_boxes"][i], rows["pedestrian_boxes"][i], int(rows["interesting"][i]),
+                rows["vehicle_yield_prob"][i], rows["pedestrian_yield_prob"][i], rows["vehicle_action"][i], rows["pedestrian_action"][i],
+            ])
+
+
+def test_sumo_decisions_map_pedestrians_to_subjects_and_interactions_to_crossings(played, tmp_path):
+    path = tmp_path / "decisions.csv"
+    write_sumo_decisions(played, path)
+    observations = read_observations(path)
+    assert set(observations.subject) == {f"ped{s}" for s in range(27)}
+    assert len(set(observations.crossing)) == 27 * 20
+    direct_result, direct_counts = fit_observations(observations_from_columns(played))
+    sumo_result, sumo_counts = fit_observations(observations)
+    assert sumo_counts == direct_counts
+    assert sumo_result.u_crash_mle == pytest.approx(direct_result.u_crash_mle)
+    assert sumo_result.contains(10.0)
+
+
+def game_info_message(time_s, played, vehicle_boxes, pedestrian_boxes, pedestrian_xy):
+    pose = lambda x, y: {"position": {"x": float(x), "y": float(y), "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}  # noqa: E731
+    return {
+        "header": {"stamp": {"sec": int(time_s), "nanosec": int(round((time_s % 1) * 1e9))}, "frame_id": "map"},
+        "game_played": bool(played), "yielding": False,
+        "player1discrete": int(vehicle_boxes), "player2discrete": int(pedestrian_boxes),
+        "player1yieldprob": 0.5, "player2yieldprob": 0.5,
+        "player1_pose": pose(0.0, 1.0), "player2_pose": pose(*pedestrian_xy),
+    }
+
+
+def write_recording(rows, subject, path, start_s=1_700_000_000.0):
+    """One subject's crossings as a ros2 .mcap of GameInfo; crossings 30 s apart, walking along -y."""
+    definition = GAME_INFO_MSG.read_text() + "".join(f"{'=' * 80}\nMSG: {name}\n{text}" for name, text in DEPENDENCIES.items())
+    mine = np.flatnonzero(rows["subject"] == subject)
+    with path.open("wb") as handle:
+        writer = Writer(handle)
+        schema = writer.register_msgdef("pod2_msgs/msg/GameInfo", definition)
+        for i in mine:
+            time_s = start_s + 60.0 * rows["crossing"][i] + rows["time_s"][i]
+            message = game_info_message(time_s, rows["interesting"][i], max(rows["vehicle_boxes"][i], 0), rows["pedestrian_boxes"][i],
+                                        (2.0, -rows["pedestrian_distance_m"][i]))
+            writer.write_message(GAME_INFO_TOPIC, schema, message, log_time=int(time_s * 1e9))
+        writer.finish()
+    return mine
+
+
+def test_game_info_recording_reads_back_with_crossings_and_inferred_actions(played, tmp_path):
+    path = tmp_path / "subject7.mcap"
+    mine = write_recording(played, 7, path)
+    columns = read_game_info_columns(path)
+    assert columns["subject"] == ["subject7"] * len(mine)
+    assert columns["crossing"] == list(played["crossing"][mine])
+    assert columns["pedestrian_boxes"] == list(played["pedestrian_boxes"][mine])
+    assert columns["interesting"] == list(played["interesting"][mine])
+    observations = observations_from_columns(columns)
+    # speed_noise 0: walking at FAST except while accelerating over the first 2 m (from half speed)
+    truth = played["pedestrian_action"][mine] == "SLOW"
+    after_warm_up = observations.action_known & (played["pedestrian_distance_m"][mine] < 5.0)
+    assert after_warm_up.sum() > 100 and truth[after_warm_up].any()
+    assert np.array_equal(observations.slow[after_warm_up], truth[after_warm_up])
+
+
+def test_fit_reads_one_recording_per_subject_and_recovers_the_penalty(played, tmp_path):
+    paths = [tmp_path / f"subject{s}.mcap" for s in range(27)]
+    for subject, path in enumerate(paths):
+        write_recording(played, subject, path)
+    result, counts = fit_observations(read_observations(paths))
+    assert counts["recorded"] == len(played["time_s"])
+    assert counts["action_unknown"] == 0  # the last row of a crossing is never interesting here
+    assert result.status == "fitted" and result.contains(10.0)
+
+
+def test_a_file_that_is_not_a_recording_is_reported(tmp_path):
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(b"not an mcap file at all")
+    with pytest.raises(ChickenInputError, match="not a readable mcap recording"):
+        read_observations(bad)

@@ -1,0 +1,139 @@
+"""The simulated experiment: layout, speeds, decision period, experimenter feedback, outputs."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from chicken_traffic.cli import main
+from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.experiment import collect_rows, simulate, summarise
+from chicken_traffic.fit import read_observations
+
+SMALL = {"subjects": 6, "crossings": 8, "seed": 1}
+
+
+@pytest.fixture(scope="module")
+def crossings():
+    return list(simulate(SMALL))
+
+
+def test_layout_decision_period_and_speeds(crossings):
+    rows = collect_rows(crossings)
+    for crossing in crossings:
+        r = crossing.rows
+        for subject in range(SMALL["subjects"]):
+            mine = r["subject"] == subject
+            assert 6.0 <= r["pedestrian_distance_m"][mine][0] <= 8.0
+            assert r["vehicle_distance_m"][mine][0] == pytest.approx(crossing.vehicle_start_m[subject])
+            assert np.allclose(np.diff(r["time_s"][mine]), 0.5)
+            moved = -np.diff(r["vehicle_distance_m"][mine])
+            expected = np.where(r["vehicle_action"][mine][:-1] == "SLOW", 0.05, 0.1)  # 0.2 m/s, halved by SLOW
+            assert np.allclose(moved, expected)
+            walked = -np.diff(r["pedestrian_distance_m"][mine])
+            assert np.all(walked > 0) and np.all(walked <= 0.4 * 1.5 * 0.5 + 1e-12)
+    assert set(rows["pedestrian_action"]) == {"SLOW", "FAST"}
+    # only games draw a yield: outside them both go FAST
+    assert np.all(rows["pedestrian_action"][~rows["interesting"]] == "FAST")
+    assert np.all(rows["vehicle_action"][~rows["interesting"]] == "FAST")
+
+
+def test_experimenter_starts_the_vehicle_closer_after_a_pedestrian_win_and_further_after_a_loss(crossings):
+    for before, after in zip(crossings, crossings[1:]):
+        step = np.where(before.pedestrian_won, -0.2, 0.2)
+        assert np.allclose(after.vehicle_start_m, np.clip(before.vehicle_start_m + step, 1.0, 8.0))
+    outcomes = np.stack([c.pedestrian_won for c in crossings])
+    assert outcomes.any() and not outcomes.all()
+    assert not np.any(np.stack([c.crashed for c in crossings]) & outcomes)
+
+
+def test_same_seed_same_experiment_other_seed_another():
+    first, again = (collect_rows(list(simulate(SMALL))) for _ in range(2))
+    other = collect_rows(list(simulate({**SMALL, "seed": 2})))
+    assert all(np.array_equal(first[k], again[k], equal_nan=first[k].dtype.kind == "f") for k in first)
+    assert not np.array_equal(first["pedestrian_distance_m"][:50], other["pedestrian_distance_m"][:50])
+
+
+def test_the_simulated_pedestrian_plays_its_own_penalty_and_the_vehicle_its_own():
+    rows = collect_rows(list(simulate({**SMALL, "u_crash": 3.0, "vehicle_u_crash": 100.0})))
+    from chicken_traffic.curves import diagonal_yield_prob
+
+    games = rows["interesting"]
+    n = rows["game_boxes"][games]
+    assert np.allclose(rows["pedestrian_yield_prob"][games], diagonal_yield_prob(3.0, n))
+    assert np.allclose(rows["vehicle_yield_prob"][games], diagonal_yield_prob(100.0, n))
+
+
+def test_summary_reports_interesting_share_and_win_rate_next_to_the_paper(crossings):
+    summary = summarise(crossings, SMALL)
+    assert summary["complete"] and summary["crossings_played"] == SMALL["crossings"]
+    assert 0 < summary["interesting_share"] < summary["interesting_share_unfiltered"] < 1
+    assert 0 <= summary["pedestrian_win_rate"] <= 1 and 0 < summary["crossings_won_by_pedestrian"] < 1
+    assert summary["paper"]["interesting_share"] == pytest.approx(0.099, abs=0.001)
+    rows = collect_rows(crossings)
+    assert summary["recorded_rows"] == len(rows["time_s"]) and summary["interesting_rows"] == rows["interesting"].sum()
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"subjects": 0}, "subjects"), ({"u_crash": -3}, "u_crash"), ({"colour": 1}, "unknown experiment setting"),
+    ({"pedestrian_start_m": (8, 6)}, "pedestrian_start_m"),
+])
+def test_bad_settings_are_named_before_anything_runs(change, message):
+    with pytest.raises(ChickenInputError, match=message):
+        simulate({**SMALL, **change})
+
+
+def test_synth_command_writes_observations_the_fit_reads(tmp_path, capsys):
+    out = tmp_path / "data.csv"
+    assert main(["synth", "--u-crash", "3", "--subjects", "5", "--crossings", "6", "--seed", "0", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "interesting states" in printed and "paper 9.9%" in printed
+    summary = json.loads(out.with_suffix(".summary.json").read_text())
+    observations = read_observations(out)
+    assert len(observations) == summary["recorded_rows"] and summary["complete"]
+    assert out.read_text().splitlines()[0].startswith("subject,crossing,time_s,pedestrian_distance_m,vehicle_distance_m")
+    assert main(["synth", "--subjects", "2", "--crossings", "2", "--out", str(tmp_path / "d.parquet")]) == 0
+    assert len(read_observations(tmp_path / "d.parquet")) > 0
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--out", "x.txt"], "must end in .csv or .parquet"),
+    (["--subjects", "0", "--out", "x.csv"], "subjects must be"),
+    (["--set", "speed_noise", "--out", "x.csv"], "KEY=VALUE"),
+])
+def test_synth_bad_arguments_exit_2_with_one_line(tmp_path, monkeypatch, capsys, args, message):
+    monkeypatch.chdir(tmp_path)
+    assert main(["synth", *args]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+
+
+def test_ctrl_c_keeps_the_crossings_played_so_far(tmp_path):
+    out = tmp_path / "long.csv"
+    command = [sys.executable, "-m", "chicken_traffic.cli", "synth", "--subjects", "5", "--crossings", "100000", "--out", str(out)]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    os.set_blocking(process.stderr.fileno(), False)
+    err = b""
+    try:
+        deadline = time.monotonic() + 60
+        while b"crossings:" not in err and time.monotonic() < deadline:  # the progress bar: the loop runs
+            err += process.stderr.read() or b""
+            time.sleep(0.05)
+        time.sleep(0.5)
+        process.send_signal(signal.SIGINT)
+        os.set_blocking(process.stderr.fileno(), True)
+        err += process.communicate(timeout=60)[1]
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 130, err.decode()
+    summary = json.loads(out.with_suffix(".summary.json").read_text())
+    assert summary["complete"] is False and summary["crossings_played"] > 0
+    assert len(read_observations(out)) > 0 and b"incomplete" in err
