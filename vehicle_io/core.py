@@ -1,0 +1,237 @@
+"""The ChickenSpeedModulator's state and decisions, free of any transport (the node, replay and tests share it).
+
+Inputs arrive through ``on_pose``, ``on_plan``, ``on_detections`` and ``on_cmd_vel`` with the
+node's clock in integer nanoseconds; ``decide(now_ns)`` runs every update period and its result
+holds until the next one. All game logic is :class:`chicken_traffic.ChickenController`'s.
+
+Safety invariants:
+
+- ``on_cmd_vel`` returns nav2's command scaled by the held decision's multiplier (1.0 or the
+  controller's ``slow_multiplier`` in (0, 1]) through :func:`vehicle_io.modulation.modulate`:
+  never faster than nav2's command, angular unchanged, reversing unchanged;
+- no pose, a pose older than ``pose_timeout``, no plan, no pedestrian, or pedestrian tracks
+  older than ``pedestrian_timeout``: FAST (nav2's command unchanged), and ``reason`` says why;
+- a malformed message (NaN or infinite values, a path of fewer than two distinct points, a frame
+  other than ``map_frame``) is dropped with one log line and counted; it never raises;
+- an exception inside the decision code never escapes ``decide``: it is logged, counted in
+  ``errors``, and that period is SLOW.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import secrets
+from collections import Counter
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from chicken_traffic.controller import FAST, SLOW, ChickenController
+from vehicle_io.messages import Detection3D, Detection3DArray, Path, PoseWithCovarianceStamped, Twist, stamp_ns
+from vehicle_io.modulation import is_finite_twist, modulate
+from vehicle_io.tracking import PedestrianTracker
+
+log = logging.getLogger("vehicle_io")
+
+# Why no game was played, besides the controller's own reasons (Decision.reason)
+STARTING = "starting"
+NO_POSE = "no-pose"
+POSE_TIMEOUT = "pose-timeout"
+NO_PLAN = "no-plan"
+PLAN_TIMEOUT = "plan-timeout"
+NO_PEDESTRIAN = "no-pedestrian"
+PEDESTRIAN_TIMEOUT = "pedestrian-timeout"
+ERROR = "error"
+
+SECOND = 1_000_000_000
+
+
+@dataclass(frozen=True)
+class DecisionRecord:
+    """One decision of the node, as published on the status topic (None where it does not apply)."""
+
+    stamp_ns: int
+    action: str
+    speed_multiplier: float
+    reason: str
+    game_played: bool
+    vehicle_boxes: int | None = None
+    pedestrian_boxes: int | None = None
+    game_boxes: int | None = None
+    vehicle_yield_prob: float | None = None
+    pedestrian_yield_prob: float | None = None
+    conflict_point: tuple[float, float] | None = None
+    vehicle_xy: tuple[float, float] | None = None
+    vehicle_yaw: float | None = None
+    pedestrian_track: str | None = None
+    pedestrian_xy: tuple[float, float] | None = None
+    pedestrian_velocity: tuple[float, float] | None = None
+    errors: int = 0
+    dropped: int = 0
+
+    def to_dict(self) -> dict[str, Any]:
+        record = asdict(self)
+        for key in ("conflict_point", "vehicle_xy", "pedestrian_xy", "pedestrian_velocity"):
+            record[key] = None if record[key] is None else list(record[key])
+        return record
+
+
+@dataclass(frozen=True)
+class _Stamped:
+    value: Any
+    seen_ns: int
+
+
+class ModulatorCore:
+    """Holds the latest inputs and the current decision; see the module docstring for the invariants."""
+
+    def __init__(self, config: dict[str, Any]) -> None:
+        self.config = config
+        controller_settings = dict(config["controller"])
+        if controller_settings.get("seed") is None:  # record the seed actually used: replay is identical
+            controller_settings["seed"] = secrets.randbits(31)
+            config["controller"] = controller_settings
+        self.controller = ChickenController(**controller_settings)
+        self.tracker = PedestrianTracker(config["velocity_smoothing"], config["track_gate"], int(10 * config["pedestrian_timeout"] * SECOND))
+        self.pose: _Stamped | None = None
+        self.plan: _Stamped | None = None
+        self.errors = 0
+        self.dropped: Counter[str] = Counter()
+        self.current = DecisionRecord(0, FAST, 1.0, STARTING, False)
+
+    @property
+    def seed(self) -> int:
+        return self.config["controller"]["seed"]
+
+    def _drop(self, topic: str, why: str) -> None:
+        self.dropped[topic] += 1
+        log.warning("dropped a %s message: %s", topic, why)
+
+    def _frame_ok(self, topic: str, frame_id: str) -> bool:
+        if frame_id != self.config["map_frame"]:
+            self._drop(topic, f"frame {frame_id!r}, expected {self.config['map_frame']!r}")
+            return False
+        return True
+
+    def on_pose(self, message: PoseWithCovarianceStamped, now_ns: int) -> bool:
+        """Keep the vehicle's pose; False (and one log line) when the message is dropped."""
+        pose = message.pose.pose
+        values = (pose.position.x, pose.position.y, pose.position.z, pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w)
+        if not all(math.isfinite(v) for v in values):
+            self._drop("pose", "NaN or infinite values")
+            return False
+        if not self._frame_ok("pose", message.header.frame_id):
+            return False
+        q = pose.orientation
+        yaw = math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
+        self.pose = _Stamped(((pose.position.x, pose.position.y), yaw), now_ns)
+        return True
+
+    def on_plan(self, message: Path, now_ns: int) -> bool:
+        """Keep nav2's planned path as an (M, 2) array; False when dropped."""
+        if not self._frame_ok("plan", message.header.frame_id):
+            return False
+        points = np.array([(p.pose.position.x, p.pose.position.y) for p in message.poses], dtype=float).reshape(-1, 2)
+        if not np.all(np.isfinite(points)):
+            self._drop("plan", "NaN or infinite values")
+            return False
+        if len(points) < 2 or not np.any(np.diff(points, axis=0)):
+            self._drop("plan", f"a path needs two distinct points, got {len(points)} point(s)")
+            return False
+        self.plan = _Stamped(points, now_ns)
+        return True
+
+    def on_detections(self, message: Detection3DArray, now_ns: int) -> bool:
+        """Update the pedestrian tracks; malformed detections are dropped one by one. False when all are."""
+        if not self._frame_ok("detections", message.header.frame_id):
+            return False
+        array_stamp = stamp_ns(message.header.stamp)
+        by_stamp: dict[int, list[tuple[str, float, float]]] = {}
+        for detection in message.detections:
+            observation = self._observation(detection)
+            if observation is not None:
+                own_stamp = stamp_ns(detection.header.stamp) or array_stamp or now_ns
+                by_stamp.setdefault(own_stamp, []).append(observation)
+        for measured_ns, observations in by_stamp.items():
+            self.tracker.update(observations, measured_ns, now_ns)
+        return bool(by_stamp) or not message.detections
+
+    def _observation(self, detection: Detection3D) -> tuple[str, float, float] | None:
+        """``(id, x, y)`` of a pedestrian detection, or None for another class or a malformed one."""
+        classes = self.config["pedestrian_classes"]
+        if classes and not any(result.hypothesis.class_id in classes for result in detection.results):
+            return None
+        if detection.header.frame_id and not self._frame_ok("detections", detection.header.frame_id):
+            return None
+        position = detection.bbox.center.position
+        if not (math.isfinite(position.x) and math.isfinite(position.y)):
+            self._drop("detections", f"detection {detection.id!r} has NaN or infinite coordinates")
+            return None
+        return detection.id, position.x, position.y
+
+    def on_cmd_vel(self, command: Twist) -> Twist | None:
+        """nav2's command modulated by the current decision; None (dropped) when it is not finite."""
+        if not is_finite_twist(command):
+            self._drop("cmd_vel", "NaN or infinite values")
+            return None
+        return modulate(command, self.current.speed_multiplier)
+
+    def decide(self, now_ns: int) -> DecisionRecord:
+        """The decision for the next period; never raises (see the invariants)."""
+        try:
+            record = self._decide(now_ns)
+        except Exception as exc:  # noqa: BLE001 -- the node must outlive any bug in the decision code
+            self.errors += 1
+            log.error("decision failed, SLOW for this period: %s: %s", type(exc).__name__, exc)
+            slow = self.controller.config.slow_multiplier
+            record = DecisionRecord(now_ns, SLOW, slow, ERROR, False, errors=self.errors, dropped=self.dropped.total())
+        self.current = record
+        return record
+
+    def _no_game(self, now_ns: int, reason: str, **known: Any) -> DecisionRecord:
+        return DecisionRecord(now_ns, FAST, 1.0, reason, False, errors=self.errors, dropped=self.dropped.total(), **known)
+
+    def _decide(self, now_ns: int) -> DecisionRecord:
+        cfg = self.config
+        if self.pose is None:
+            return self._no_game(now_ns, NO_POSE)
+        vehicle_xy, vehicle_yaw = self.pose.value
+        known = {"vehicle_xy": vehicle_xy, "vehicle_yaw": vehicle_yaw}
+        if now_ns - self.pose.seen_ns > cfg["pose_timeout"] * SECOND:
+            return self._no_game(now_ns, POSE_TIMEOUT)
+        if self.plan is None:
+            return self._no_game(now_ns, NO_PLAN, **known)
+        if cfg["plan_timeout"] is not None and now_ns - self.plan.seen_ns > cfg["plan_timeout"] * SECOND:
+            return self._no_game(now_ns, PLAN_TIMEOUT, **known)
+        tracks = self.tracker.fresh(now_ns, int(cfg["pedestrian_timeout"] * SECOND))
+        if not tracks:
+            return self._no_game(now_ns, PEDESTRIAN_TIMEOUT if self.tracker.tracks else NO_PEDESTRIAN, **known)
+
+        keys = list(tracks)
+        pedestrians = [(tracks[k].position, tracks[k].velocity or (0.0, 0.0)) for k in keys]
+        if len(keys) == 1:
+            decision = self.controller.decide(vehicle_xy, self.plan.value, *pedestrians[0])
+            chosen: int | None = 0
+        else:
+            decision = self.controller.decide_many(vehicle_xy, self.plan.value, pedestrians)
+            chosen = decision.pedestrian_index
+        track = {} if chosen is None else {"pedestrian_track": keys[chosen], "pedestrian_xy": pedestrians[chosen][0], "pedestrian_velocity": pedestrians[chosen][1]}
+        return DecisionRecord(
+            stamp_ns=now_ns,
+            action=decision.action,
+            speed_multiplier=decision.speed_multiplier,
+            reason=decision.reason,
+            game_played=decision.interesting,
+            vehicle_boxes=decision.vehicle_boxes,
+            pedestrian_boxes=decision.pedestrian_boxes,
+            game_boxes=decision.game_boxes,
+            vehicle_yield_prob=decision.vehicle_yield_prob,
+            pedestrian_yield_prob=decision.pedestrian_yield_prob,
+            conflict_point=decision.conflict_point,
+            errors=self.errors,
+            dropped=self.dropped.total(),
+            **known,
+            **track,
+        )

@@ -1,0 +1,224 @@
+"""ROS 2 messages as Cyclone DDS Python IDL structs, named as rmw_cyclonedds_cpp names them on the wire.
+
+A ROS 2 message ``pkg/msg/Name`` travels as the DDS type ``pkg::msg::dds_::Name_`` in plain
+little-endian CDR (XCDR1, encapsulation header ``00 01 00 00``); field order and types follow
+the ``.msg`` definitions of ROS 2 Humble (identical on the wire in Jazzy and Kilted).
+``vision_msgs`` is version 4 (Humble and later): ``Detection3D`` has ``results`` of
+``ObjectHypothesisWithPose`` (a nested ``hypothesis`` plus ``pose``), ``bbox`` and a string
+``id`` (the tracker's id); the older ``source_cloud``, ``is_tracking`` and ``tracking_id`` are gone.
+``GameInfo`` is the pod's ``pod2_msgs/msg/GameInfo`` (``msg/GameInfo.msg`` beside this file).
+"""
+
+# No `from __future__ import annotations`: cyclonedds resolves field types from live annotations.
+from dataclasses import dataclass, field
+
+from cyclonedds.idl import IdlStruct
+from cyclonedds.idl import types as t
+
+
+@dataclass
+class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
+    sec: t.int32 = 0
+    nanosec: t.uint32 = 0
+
+
+@dataclass
+class Duration(IdlStruct, typename="builtin_interfaces::msg::dds_::Duration_"):
+    sec: t.int32 = 0
+    nanosec: t.uint32 = 0
+
+
+@dataclass
+class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
+    stamp: Time = field(default_factory=Time)
+    frame_id: str = ""
+
+
+@dataclass
+class String(IdlStruct, typename="std_msgs::msg::dds_::String_"):
+    data: str = ""
+
+
+@dataclass
+class ColorRGBA(IdlStruct, typename="std_msgs::msg::dds_::ColorRGBA_"):
+    r: t.float32 = 0.0
+    g: t.float32 = 0.0
+    b: t.float32 = 0.0
+    a: t.float32 = 0.0
+
+
+@dataclass
+class Point(IdlStruct, typename="geometry_msgs::msg::dds_::Point_"):
+    x: t.float64 = 0.0
+    y: t.float64 = 0.0
+    z: t.float64 = 0.0
+
+
+@dataclass
+class Vector3(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3_"):
+    x: t.float64 = 0.0
+    y: t.float64 = 0.0
+    z: t.float64 = 0.0
+
+
+@dataclass
+class Quaternion(IdlStruct, typename="geometry_msgs::msg::dds_::Quaternion_"):
+    x: t.float64 = 0.0
+    y: t.float64 = 0.0
+    z: t.float64 = 0.0
+    w: t.float64 = 1.0
+
+
+@dataclass
+class Pose(IdlStruct, typename="geometry_msgs::msg::dds_::Pose_"):
+    position: Point = field(default_factory=Point)
+    orientation: Quaternion = field(default_factory=Quaternion)
+
+
+@dataclass
+class PoseStamped(IdlStruct, typename="geometry_msgs::msg::dds_::PoseStamped_"):
+    header: Header = field(default_factory=Header)
+    pose: Pose = field(default_factory=Pose)
+
+
+@dataclass
+class PoseWithCovariance(IdlStruct, typename="geometry_msgs::msg::dds_::PoseWithCovariance_"):
+    pose: Pose = field(default_factory=Pose)
+    covariance: t.array[t.float64, 36] = field(default_factory=lambda: [0.0] * 36)
+
+
+@dataclass
+class PoseWithCovarianceStamped(IdlStruct, typename="geometry_msgs::msg::dds_::PoseWithCovarianceStamped_"):
+    header: Header = field(default_factory=Header)
+    pose: PoseWithCovariance = field(default_factory=PoseWithCovariance)
+
+
+@dataclass
+class Twist(IdlStruct, typename="geometry_msgs::msg::dds_::Twist_"):
+    linear: Vector3 = field(default_factory=Vector3)
+    angular: Vector3 = field(default_factory=Vector3)
+
+
+@dataclass
+class Path(IdlStruct, typename="nav_msgs::msg::dds_::Path_"):
+    header: Header = field(default_factory=Header)
+    poses: t.sequence[PoseStamped] = field(default_factory=list)
+
+
+@dataclass
+class ObjectHypothesis(IdlStruct, typename="vision_msgs::msg::dds_::ObjectHypothesis_"):
+    class_id: str = ""
+    score: t.float64 = 0.0
+
+
+@dataclass
+class ObjectHypothesisWithPose(IdlStruct, typename="vision_msgs::msg::dds_::ObjectHypothesisWithPose_"):
+    hypothesis: ObjectHypothesis = field(default_factory=ObjectHypothesis)
+    pose: PoseWithCovariance = field(default_factory=PoseWithCovariance)
+
+
+@dataclass
+class BoundingBox3D(IdlStruct, typename="vision_msgs::msg::dds_::BoundingBox3D_"):
+    center: Pose = field(default_factory=Pose)
+    size: Vector3 = field(default_factory=Vector3)
+
+
+@dataclass
+class Detection3D(IdlStruct, typename="vision_msgs::msg::dds_::Detection3D_"):
+    header: Header = field(default_factory=Header)
+    results: t.sequence[ObjectHypothesisWithPose] = field(default_factory=list)
+    bbox: BoundingBox3D = field(default_factory=BoundingBox3D)
+    id: str = ""
+
+
+@dataclass
+class Detection3DArray(IdlStruct, typename="vision_msgs::msg::dds_::Detection3DArray_"):
+    header: Header = field(default_factory=Header)
+    detections: t.sequence[Detection3D] = field(default_factory=list)
+
+
+@dataclass
+class CompressedImage(IdlStruct, typename="sensor_msgs::msg::dds_::CompressedImage_"):
+    header: Header = field(default_factory=Header)
+    format: str = ""
+    data: t.sequence[t.uint8] = field(default_factory=list)
+
+
+@dataclass
+class UVCoordinate(IdlStruct, typename="visualization_msgs::msg::dds_::UVCoordinate_"):
+    u: t.float32 = 0.0
+    v: t.float32 = 0.0
+
+
+@dataclass
+class MeshFile(IdlStruct, typename="visualization_msgs::msg::dds_::MeshFile_"):
+    filename: str = ""
+    data: t.sequence[t.uint8] = field(default_factory=list)
+
+
+@dataclass
+class Marker(IdlStruct, typename="visualization_msgs::msg::dds_::Marker_"):
+    header: Header = field(default_factory=Header)
+    ns: str = ""
+    id: t.int32 = 0
+    type: t.int32 = 0
+    action: t.int32 = 0
+    pose: Pose = field(default_factory=Pose)
+    scale: Vector3 = field(default_factory=Vector3)
+    color: ColorRGBA = field(default_factory=ColorRGBA)
+    lifetime: Duration = field(default_factory=Duration)
+    frame_locked: bool = False
+    points: t.sequence[Point] = field(default_factory=list)
+    colors: t.sequence[ColorRGBA] = field(default_factory=list)
+    texture_resource: str = ""
+    texture: CompressedImage = field(default_factory=CompressedImage)
+    uv_coordinates: t.sequence[UVCoordinate] = field(default_factory=list)
+    text: str = ""
+    mesh_resource: str = ""
+    mesh_file: MeshFile = field(default_factory=MeshFile)
+    mesh_use_embedded_materials: bool = False
+
+    SPHERE = 2
+    ADD = 0
+    DELETE = 2
+
+
+@dataclass
+class GameInfo(IdlStruct, typename="pod2_msgs::msg::dds_::GameInfo_"):
+    """One decision; player 1 is the vehicle, player 2 the pedestrian (the pod's convention)."""
+
+    header: Header = field(default_factory=Header)
+    game_played: bool = False
+    yielding: bool = False
+    player1discrete: t.int32 = 0
+    player2discrete: t.int32 = 0
+    player1yieldprob: t.float64 = 0.0
+    player2yieldprob: t.float64 = 0.0
+    player1_pose: Pose = field(default_factory=Pose)
+    player2_pose: Pose = field(default_factory=Pose)
+
+
+def ros_type_name(message_type: type[IdlStruct]) -> str:
+    """The ROS 2 name ``pkg/msg/Name`` of a message class, from its DDS type name."""
+    package, _, name = message_type.__idl_typename__.replace("::", "/").rpartition("/")
+    return f"{package.replace('/dds_', '')}/{name.rstrip('_')}"
+
+
+ROS_TYPES: dict[str, type[IdlStruct]] = {
+    ros_type_name(cls): cls
+    for cls in (Time, Duration, Header, String, ColorRGBA, Point, Vector3, Quaternion, Pose, PoseStamped,
+                PoseWithCovariance, PoseWithCovarianceStamped, Twist, Path, ObjectHypothesis,
+                ObjectHypothesisWithPose, BoundingBox3D, Detection3D, Detection3DArray, CompressedImage,
+                UVCoordinate, MeshFile, Marker, GameInfo)
+}
+"""Every message class by its ROS 2 name, e.g. ``"geometry_msgs/msg/Twist"``."""
+
+
+def stamp(time_ns: int) -> Time:
+    """A ROS time from integer nanoseconds since the epoch."""
+    return Time(sec=time_ns // 1_000_000_000, nanosec=time_ns % 1_000_000_000)
+
+
+def stamp_ns(time: Time) -> int:
+    """Integer nanoseconds of a ROS time."""
+    return time.sec * 1_000_000_000 + time.nanosec

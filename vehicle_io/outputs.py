@@ -1,0 +1,74 @@
+"""A decision as the node's output messages: the pod's GameInfo, a conflict-point Marker, a JSON status.
+
+GameInfo carries exactly the pod's fields. Where a field has no value (no conflict, so no boxes;
+no game, so no probabilities) it is ``-1`` for the box counts and NaN for the probabilities;
+``yielding`` is True whenever the period is SLOW (a drawn yield, or an error). Why no game was
+played and the error and drop counts, which GameInfo has no field for, go on the status topic as
+``std_msgs/String`` holding the :class:`~vehicle_io.core.DecisionRecord` as JSON.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+from chicken_traffic.controller import SLOW
+from vehicle_io.core import DecisionRecord
+from vehicle_io.messages import ColorRGBA, Duration, GameInfo, Header, Marker, Point, Pose, Quaternion, String, Vector3, stamp
+
+
+def _planar_pose(xy: tuple[float, float] | None, yaw: float | None) -> Pose:
+    """A pose on the ground plane; identity orientation when the heading is unknown."""
+    if xy is None:
+        return Pose()
+    half = 0.5 * (yaw or 0.0)
+    return Pose(position=Point(xy[0], xy[1], 0.0), orientation=Quaternion(0.0, 0.0, math.sin(half), math.cos(half)))
+
+
+def game_info(record: DecisionRecord, frame_id: str) -> GameInfo:
+    """The pod's ``pod2_msgs/GameInfo``: player 1 the vehicle, player 2 the pedestrian."""
+    velocity = record.pedestrian_velocity
+    heading = math.atan2(velocity[1], velocity[0]) if velocity else None
+    return GameInfo(
+        header=Header(stamp(record.stamp_ns), frame_id),
+        game_played=record.game_played,
+        yielding=record.action == SLOW,
+        player1discrete=-1 if record.vehicle_boxes is None else record.vehicle_boxes,
+        player2discrete=-1 if record.pedestrian_boxes is None else record.pedestrian_boxes,
+        player1yieldprob=math.nan if record.vehicle_yield_prob is None else record.vehicle_yield_prob,
+        player2yieldprob=math.nan if record.pedestrian_yield_prob is None else record.pedestrian_yield_prob,
+        player1_pose=_planar_pose(record.vehicle_xy, record.vehicle_yaw),
+        player2_pose=_planar_pose(record.pedestrian_xy, heading),
+    )
+
+
+MARKER_COLOURS = {
+    "SLOW": ColorRGBA(0.9, 0.1, 0.1, 0.8),  # a game, the vehicle yields
+    "FAST": ColorRGBA(1.0, 0.6, 0.0, 0.8),  # a game, the vehicle goes on
+    "none": ColorRGBA(0.6, 0.6, 0.6, 0.5),  # a conflict point, no game
+}
+
+
+def conflict_marker(record: DecisionRecord, frame_id: str, lifetime_ns: int) -> Marker:
+    """A sphere at the conflict point (coloured by the decision), or DELETE when there is none."""
+    header = Header(stamp(record.stamp_ns), frame_id)
+    if record.conflict_point is None:
+        return Marker(header=header, ns="chicken", id=0, action=Marker.DELETE)
+    x, y = record.conflict_point
+    return Marker(
+        header=header,
+        ns="chicken",
+        id=0,
+        type=Marker.SPHERE,
+        action=Marker.ADD,
+        pose=Pose(position=Point(x, y, 0.0)),
+        scale=Vector3(0.5, 0.5, 0.5),
+        color=MARKER_COLOURS[record.action if record.game_played else "none"],
+        lifetime=Duration(sec=lifetime_ns // 1_000_000_000, nanosec=lifetime_ns % 1_000_000_000),
+        text=record.reason,
+    )
+
+
+def status(record: DecisionRecord) -> String:
+    """The whole decision, why-no-game and error counts included, as JSON in a ``std_msgs/String``."""
+    return String(json.dumps(record.to_dict()))

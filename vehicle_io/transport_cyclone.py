@@ -1,0 +1,155 @@
+"""The default transport: Eclipse Cyclone DDS's Python binding with ROS 2's wire conventions.
+
+A ROS 2 topic ``/name`` is the DDS topic ``rt/name``; types are named as in
+:mod:`vehicle_io.messages`; QoS is ROS 2's default (``rmw_qos_profile_default``: reliable,
+volatile, keep last 10), so it talks to nodes on ``rmw_cyclonedds_cpp``. The domain is
+``ROS_DOMAIN_ID`` (0 when unset), as in ROS 2; ``CYCLONEDDS_URI`` is read by Cyclone itself.
+
+Everything runs on the calling thread: :meth:`spin` waits on one WaitSet for data or the next
+timer tick, so callbacks never run concurrently (as in rclpy's single-threaded executor).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from collections.abc import Callable
+from typing import Any
+
+from cyclonedds.core import InstanceState, Policy, Qos, ReadCondition, SampleState, ViewState, WaitSet
+from cyclonedds.domain import DomainParticipant
+from cyclonedds.internal import InvalidSample
+from cyclonedds.pub import DataWriter
+from cyclonedds.sub import DataReader
+from cyclonedds.topic import Topic
+from cyclonedds.util import duration
+
+from chicken_traffic.errors import ChickenInputError
+
+log = logging.getLogger("vehicle_io")
+
+ROS_DEFAULT_QOS = Qos(
+    Policy.Reliability.Reliable(duration(milliseconds=100)),
+    Policy.Durability.Volatile,
+    Policy.History.KeepLast(10),
+)
+"""ROS 2's default QoS profile for topics."""
+
+TAKE_BATCH = 64
+
+
+def ros_domain_id(value: str | int | None = None) -> int:
+    """The DDS domain: ``value``, else ``ROS_DOMAIN_ID``, else 0; ChickenInputError outside 0..232."""
+    raw = os.environ.get("ROS_DOMAIN_ID", "0") if value is None else value
+    try:
+        domain = int(raw)
+    except (TypeError, ValueError):
+        raise ChickenInputError(f"ROS domain id must be an integer 0..232, got {raw!r}") from None
+    if not 0 <= domain <= 232:
+        raise ChickenInputError(f"ROS domain id must be in 0..232, got {domain}")
+    return domain
+
+
+def loopback_config() -> str:
+    """A ``CYCLONEDDS_URI`` value that keeps all traffic on 127.0.0.1 (unicast discovery on ``lo``)."""
+    return (
+        "<CycloneDDS><Domain id='any'><General><Interfaces><NetworkInterface name='lo'/></Interfaces>"
+        "<AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex>"
+        "<MaxAutoParticipantIndex>30</MaxAutoParticipantIndex><Peers><Peer address='127.0.0.1'/></Peers>"
+        "</Discovery></Domain></CycloneDDS>"
+    )
+
+
+class CycloneTransport:
+    """Publishers, subscriptions and one periodic timer on a Cyclone DDS participant."""
+
+    name = "cyclonedds"
+
+    def __init__(self, domain_id: int | None = None) -> None:
+        self.domain_id = ros_domain_id(domain_id)
+        self.participant = DomainParticipant(self.domain_id)
+        self._waitset = WaitSet(self.participant)
+        self._readers: list[tuple[DataReader, Callable[[Any], None]]] = []
+        self._writers: list[DataWriter] = []
+        self._conditions: list[ReadCondition] = []
+        self._topics: dict[str, Topic] = {}
+        self._stopped = False
+
+    def _topic(self, name: str, message_type: type) -> Topic:
+        if name not in self._topics:
+            self._topics[name] = Topic(self.participant, "rt" + name, message_type, qos=ROS_DEFAULT_QOS)
+        return self._topics[name]
+
+    def publisher(self, topic: str, message_type: type) -> Callable[[Any], None]:
+        """A function that publishes one message of ``message_type`` on ``topic`` (a ROS 2 name)."""
+        writer = DataWriter(self.participant, self._topic(topic, message_type), qos=ROS_DEFAULT_QOS)
+        self._writers.append(writer)
+        return writer.write
+
+    def subscribe(self, topic: str, message_type: type, callback: Callable[[Any], None]) -> None:
+        """Call ``callback(message)`` from :meth:`spin` for every message on ``topic``."""
+        reader = DataReader(self.participant, self._topic(topic, message_type), qos=ROS_DEFAULT_QOS)
+        condition = ReadCondition(reader, SampleState.Any | ViewState.Any | InstanceState.Any)
+        self._waitset.attach(condition)
+        self._conditions.append(condition)
+        self._readers.append((reader, callback))
+
+    @staticmethod
+    def now_ns() -> int:
+        """Wall-clock time in nanoseconds, as ROS 2's system clock."""
+        return time.time_ns()
+
+    def _dispatch(self) -> None:
+        for reader, callback in self._readers:
+            while True:
+                try:
+                    samples = reader.take(N=TAKE_BATCH)
+                except Exception as exc:  # noqa: BLE001 -- undecodable bytes from a peer must not stop the node
+                    log.warning("dropped undecodable data on %s: %s", reader.topic.name, exc)
+                    break
+                for sample in samples:
+                    if not isinstance(sample, InvalidSample):  # a writer left: no data
+                        callback(sample)
+                if len(samples) < TAKE_BATCH:
+                    break
+
+    def spin(self, period_s: float, on_tick: Callable[[int], None], until_ns: int | None = None) -> None:
+        """Deliver messages and call ``on_tick(now_ns)`` every ``period_s`` until ``until_ns`` or :meth:`stop`.
+
+        Ticks are scheduled on a fixed grid from the start (no drift); a tick more than one
+        period late is skipped rather than run twice.
+        """
+        period_ns = int(period_s * 1e9)
+        next_tick = self.now_ns() + period_ns
+        self._stopped = False
+        while not self._stopped:
+            deadline = next_tick if until_ns is None else min(next_tick, until_ns)
+            if deadline > self.now_ns():
+                self._waitset.wait_until(deadline)
+            self._dispatch()
+            now = self.now_ns()
+            if now >= next_tick:
+                on_tick(now)
+                next_tick += period_ns
+                if next_tick <= now:
+                    next_tick = now + period_ns - (now - next_tick) % period_ns
+            if until_ns is not None and now >= until_ns:
+                break
+
+    def stop(self) -> None:
+        """Make :meth:`spin` return after its current wait (safe from a signal handler)."""
+        self._stopped = True
+
+    def close(self) -> None:
+        """Delete every entity, children first, while the interpreter is fully alive.
+
+        Left to the garbage collector at interpreter exit, cyclonedds' deletions sometimes hang
+        (seen here with a peer that left earlier), so a node would never exit by itself.
+        """
+        for condition in self._conditions:
+            self._waitset.detach(condition)
+        entities = [*self._conditions, *(reader for reader, _ in self._readers), *self._writers, self._waitset, *self._topics.values(), self.participant]
+        for entity in entities:
+            entity.__del__()  # dds_delete now; the later __del__ of the Python object is then a no-op
+        self._conditions, self._readers, self._writers, self._topics = [], [], [], {}
