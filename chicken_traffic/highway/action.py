@@ -17,6 +17,14 @@ FAST, SLOW = 0, 1
 ACTIONS = {FAST: "FAST", SLOW: "SLOW"}
 
 
+def action_index(action: Any) -> int:
+    """``action`` as 0 or 1: a (numpy) integer or integral float scalar; anything else is an error."""
+    value = None if isinstance(action, (bool, np.bool_)) else np.asarray(action)
+    if value is None or value.ndim != 0 or value.dtype.kind not in "iuf" or value.item() not in ACTIONS:
+        raise ChickenInputError(f"action must be 0 (FAST) or 1 (SLOW), got {action!r}")
+    return int(value.item())
+
+
 class ChickenAction(ActionType):
     """FAST tracks ``fast_speed``; SLOW tracks ``slow_multiplier * fast_speed`` (highway-env's
     ControlledVehicle speed controller, lane kept).
@@ -43,17 +51,11 @@ class ChickenAction(ActionType):
 
     def target_speed(self, action: Any) -> float:
         """The speed the ego tracks under ``action`` (0 FAST, 1 SLOW)."""
-        try:
-            index = int(np.asarray(action).item())
-        except (TypeError, ValueError):
-            index = None
-        if index not in ACTIONS or np.asarray(action).item() != index:
-            raise ChickenInputError(f"action must be 0 (FAST) or 1 (SLOW), got {action!r}")
-        return self.fast_speed * (self.slow_multiplier if index == SLOW else 1.0)
+        return self.fast_speed * (self.slow_multiplier if action_index(action) == SLOW else 1.0)
 
     def act(self, action: Any) -> None:
         self.controlled_vehicle.target_speed = self.target_speed(action)
-        self.last_action = int(np.asarray(action).item())
+        self.last_action = action_index(action)
         self.controlled_vehicle.act()
 
     def get_available_actions(self) -> list[int]:

@@ -1,0 +1,97 @@
+"""Safety invariants of the highway adapter's speed modulation (hypothesis property tests).
+
+Never faster than the command it modulates; no crash of the simulation loop on a bad multiplier;
+an invalid ego action is one clear error that changes nothing.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from highway_env.road.road import Road, RoadNetwork
+from highway_env.vehicle.behavior import IDMVehicle
+from highway_env.vehicle.controller import ControlledVehicle
+from hypothesis import given
+from hypothesis import strategies as st
+
+from chicken_traffic import ChickenInputError
+from chicken_traffic.highway.action import ChickenAction
+from chicken_traffic.highway.vehicles import ChickenIDMVehicle, safe_multiplier
+
+ANYTHING = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10**6, 10**6), st.text(max_size=5), st.none(),
+                     st.booleans(), st.lists(st.floats(), max_size=2))
+
+
+def scene(vehicle_class, speed, target_speed, gap, front_speed, lanes):
+    """A road with one vehicle under test at x = 100 and, when gap is not None, a leader ahead."""
+    road = Road(RoadNetwork.straight_road_network(lanes, speed_limit=30.0), np_random=np.random.RandomState(0))
+    vehicle = vehicle_class(road, [100.0, 0.0], speed=speed, target_speed=target_speed, enable_lane_change=lanes > 1)
+    road.vehicles.append(vehicle)
+    if gap is not None:
+        road.vehicles.append(IDMVehicle(road, [100.0 + gap, 0.0], speed=front_speed))
+    return vehicle
+
+
+@given(speed=st.floats(0, 40), target_speed=st.floats(0.1, 40), gap=st.one_of(st.none(), st.floats(3, 200)),
+       front_speed=st.floats(0, 40), multiplier=st.one_of(st.floats(allow_nan=True, allow_infinity=True), ANYTHING),
+       lanes=st.integers(1, 3))
+def test_modulated_idm_is_never_faster_than_plain_idm(speed, target_speed, gap, front_speed, multiplier, lanes):
+    plain = scene(IDMVehicle, speed, target_speed, gap, front_speed, lanes)
+    modulated = scene(ChickenIDMVehicle, speed, target_speed, gap, front_speed, lanes)
+    modulated.enable_lane_change = plain.enable_lane_change
+    modulated.speed_multiplier = multiplier
+    plain.act()
+    modulated.act()
+    assert 0.0 <= modulated.speed_multiplier <= 1.0
+    assert modulated.action["acceleration"] <= plain.action["acceleration"] + 1e-9
+    assert modulated.action["steering"] == plain.action["steering"]
+    assert modulated.target_speed == target_speed  # the command itself is left alone
+
+
+@given(speed=st.floats(0, 40), target_speed=st.floats(1, 40))
+def test_slow_brakes_towards_the_modulated_speed(speed, target_speed):
+    vehicle = scene(ChickenIDMVehicle, speed, target_speed, None, 0.0, 1)
+    vehicle.speed_multiplier = 0.5
+    vehicle.act()
+    if speed > 0.5 * target_speed * 1.01:
+        assert vehicle.action["acceleration"] < 0
+
+
+@given(value=ANYTHING)
+def test_safe_multiplier_never_raises_and_stays_in_unit_interval(value):
+    result = safe_multiplier(value)
+    assert 0.0 <= result <= 1.0
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value):
+        assert result == min(max(value, 0.0), 1.0)
+
+
+class _Env:
+    """Just what ChickenAction needs: the vehicle it drives."""
+
+    def __init__(self, vehicle):
+        self.vehicle = vehicle
+
+
+@given(fast=st.floats(0.1, 40), slow_multiplier=st.floats(0.01, 1), action=st.one_of(st.sampled_from([0, 1, np.int64(1), np.array(0)]), ANYTHING))
+def test_ego_action_never_targets_above_fast_and_rejects_junk(fast, slow_multiplier, action):
+    road = Road(RoadNetwork.straight_road_network(1), np_random=np.random.RandomState(0))
+    ego = ControlledVehicle(road, [10.0, 0.0], speed=fast, target_speed=fast)
+    road.vehicles.append(ego)
+    action_type = ChickenAction(_Env(ego), fast_speed=fast, slow_multiplier=slow_multiplier)
+    try:
+        valid = np.asarray(action).ndim == 0 and np.asarray(action).item() in (0, 1) and not isinstance(action, (bool, str))
+    except (TypeError, ValueError):
+        valid = False
+    if valid:
+        action_type.act(action)
+        assert ego.target_speed == pytest.approx(fast * (slow_multiplier if int(np.asarray(action).item()) == 1 else 1.0))
+        assert ego.target_speed <= fast
+    else:
+        with pytest.raises(ChickenInputError):
+            action_type.act(action)
+        assert ego.target_speed == fast
+
+
+def test_slow_multiplier_outside_unit_interval_is_rejected():
+    with pytest.raises(ChickenInputError, match="slow_multiplier"):
+        ChickenAction(_Env(None), slow_multiplier=1.5)
