@@ -106,6 +106,8 @@ def _settings(config: Mapping[str, Any] | None) -> dict[str, Any]:
         raise ChickenInputError(f"u_bounds must satisfy 0.5 < low < high < inf (s), got {settings['u_bounds']!r}")
     if settings["slow_below_m_s"] is None:
         settings["slow_below_m_s"] = settings["pedestrian_fast_speed"] * (1 + settings["slow_multiplier"]) / 2
+    if not (isinstance(settings["slow_below_m_s"], (int, float)) and 0 < settings["slow_below_m_s"] < math.inf):
+        raise ChickenInputError(f"slow_below_m_s must be a speed > 0 in m/s, got {settings['slow_below_m_s']!r}")
     return settings
 
 
@@ -179,16 +181,13 @@ def _floats(name: str, values: Any) -> np.ndarray:
 
 
 def _booleans(name: str, values: Any) -> np.ndarray:
-    words = {"true": True, "1": True, "yes": True, "false": False, "0": False, "no": False}
+    words = {"true": True, "1": True, "1.0": True, "yes": True, "false": False, "0": False, "0.0": False, "no": False}
     out = np.empty(len(values), dtype=bool)
     for row, value in enumerate(values):
         key = str(value).strip().lower()
-        if isinstance(value, (bool, np.bool_)):
-            out[row] = bool(value)
-        elif key in words or key in ("1.0", "0.0"):
-            out[row] = words.get(key, key == "1.0")
-        else:
+        if key not in words:
             raise ChickenInputError(f"column {name}, row {row + 1}: {value!r} is not a boolean; allowed: true/false, 1/0, yes/no")
+        out[row] = words[key]
     return out
 
 
@@ -428,13 +427,12 @@ def read_csv_columns(path: str | Path) -> dict[str, list[str]]:
 
 def read_parquet_columns(path: str | Path) -> dict[str, list[Any]]:
     """A Parquet file's columns by name (needs pyarrow)."""
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
     try:
         table = pq.read_table(path)
-    except Exception as exc:  # pyarrow raises its own ArrowInvalid for non-Parquet bytes
-        if isinstance(exc, OSError) and not type(exc).__module__.startswith("pyarrow"):
-            raise
+    except pa.ArrowInvalid as exc:
         raise ChickenInputError(f"{path}: not a readable Parquet file ({exc})") from None
     return table.to_pydict()
 
@@ -449,6 +447,7 @@ def read_game_info_columns(path: str | Path, config: Mapping[str, Any] | None = 
     the interesting flag; distances are box counts times the box sizes; the pedestrian's action
     is inferred from the motion of ``player2_pose`` over the next decision period.
     """
+    from mcap.exceptions import McapError
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
@@ -462,10 +461,10 @@ def read_game_info_columns(path: str | Path, config: Mapping[str, Any] | None = 
                 position = info.player2_pose.position
                 rows.append((stamp or message.log_time * 1e-9, bool(info.game_played), int(info.player1discrete),
                              int(info.player2discrete), float(position.x), float(position.y)))
-        except ChickenInputError:
-            raise
-        except Exception as exc:  # mcap's errors for a corrupt file have no common base class
+        except McapError as exc:
             raise ChickenInputError(f"{path}: not a readable mcap recording of {GAME_INFO_TOPIC} ({type(exc).__name__}: {exc})") from None
+        except AttributeError as exc:  # another message type on the topic
+            raise ChickenInputError(f"{path}: {GAME_INFO_TOPIC} messages are not pod2_msgs/msg/GameInfo ({exc})") from None
     if not rows:
         raise ChickenInputError(f"{path}: no {GAME_INFO_TOPIC} messages")
     rows.sort()

@@ -218,3 +218,25 @@ def test_parquet_and_csv_give_the_same_observations(tmp_path):
     from_csv, from_parquet = read_observations(tmp_path / "a.csv"), read_observations(tmp_path / "a.parquet")
     assert np.array_equal(from_csv.slow, from_parquet.slow) and np.allclose(from_csv.pedestrian_distance_m, from_parquet.pedestrian_distance_m)
     assert fit_observations(from_csv)[1] == fit_observations(from_parquet)[1]
+
+
+def test_game_state_fits_at_the_state_the_controller_played(tmp_path):
+    rows = crossing_rows([3.0, 2.6, 2.2, 1.8], ["FAST", "FAST", "SLOW", "SLOW"], ["1"] * 4)
+    rows["vehicle_boxes"] = [9, 8, 3, 1]
+    observations = observations_from_columns(rows)
+    from chicken_traffic.fit import fitted_state
+
+    assert list(fitted_state(observations, "pedestrian")) == [15, 13, 11, 9]
+    assert list(fitted_state(observations, "game")) == [9, 8, 3, 2]
+    rows["game_boxes"] = [7, 7, 7, 7]
+    assert list(fitted_state(observations_from_columns(rows), "game")) == [7, 7, 7, 7]
+
+
+def test_fit_command_without_plots_writes_numbers_only(tmp_path):
+    boxes, slow = model_draws(10.0, 500, seed=7)
+    data = tmp_path / "obs.csv"
+    data.write_text("subject,crossing,time_s,pedestrian_boxes,pedestrian_action,interesting\n"
+                    + "".join(f"s,{i},0,{b},{'SLOW' if s else 'FAST'},true\n" for i, (b, s) in enumerate(zip(boxes, slow))))
+    assert main(["fit", str(data), "--out", str(tmp_path / "o"), "--no-plots", "--skip-first-m", "0", "--state", "game"]) == 2
+    assert main(["fit", str(data), "--out", str(tmp_path / "o"), "--no-plots", "--skip-first-m", "0"]) == 0
+    assert sorted(p.name for p in (tmp_path / "o").iterdir()) == ["profile_likelihood.csv", "report.json", "yield_by_distance.csv"]

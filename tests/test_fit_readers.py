@@ -119,3 +119,32 @@ def test_a_file_that_is_not_a_recording_is_reported(tmp_path):
     bad.write_bytes(b"not an mcap file at all")
     with pytest.raises(ChickenInputError, match="not a readable mcap recording"):
         read_observations(bad)
+
+
+def test_another_message_type_on_the_topic_is_reported(tmp_path):
+    path = tmp_path / "strings.mcap"
+    with path.open("wb") as handle:
+        writer = Writer(handle)
+        schema = writer.register_msgdef("std_msgs/msg/String", "string data\n")
+        writer.write_message(GAME_INFO_TOPIC, schema, {"data": "hello"}, log_time=1)
+        writer.finish()
+    with pytest.raises(ChickenInputError, match="not pod2_msgs/msg/GameInfo"):
+        read_observations(path)
+
+
+def test_a_recording_without_game_info_is_reported(tmp_path):
+    path = tmp_path / "other.mcap"
+    with path.open("wb") as handle:
+        writer = Writer(handle)
+        schema = writer.register_msgdef("std_msgs/msg/String", "string data\n")
+        writer.write_message("/chatter", schema, {"data": "hello"}, log_time=1)
+        writer.finish()
+    with pytest.raises(ChickenInputError, match=f"no {GAME_INFO_TOPIC} messages"):
+        read_observations(path)
+
+
+def test_a_file_that_is_not_parquet_is_reported(tmp_path):
+    bad = tmp_path / "bad.parquet"
+    bad.write_bytes(b"PAR? no")
+    with pytest.raises(ChickenInputError, match="not a readable Parquet file"):
+        read_observations(bad)
