@@ -1,0 +1,197 @@
+"""What a run records: per-decision rows, per-interaction rows, per-agent delays and the summary.
+
+Rows are streamed to CSV as they happen, so an interrupted run keeps everything up to the last
+finished decision step. An *interaction* is one vehicle and one pedestrian heading for the same
+conflict point (a vehicle lane over a crossing) within the lookahead, from the first step both are
+before it until both have cleared it.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+DECISION_COLUMNS = [
+    "time_s", "interaction_id", "vehicle_id", "pedestrian_id", "crossing_id", "vehicle_policy", "pedestrian_policy",
+    "vehicle_distance_m", "pedestrian_distance_m", "vehicle_boxes", "pedestrian_boxes", "game_boxes", "interesting",
+    "reason", "vehicle_yield_prob", "pedestrian_yield_prob", "vehicle_action", "pedestrian_action",
+    "vehicle_speed_mps", "vehicle_command_mps", "pedestrian_speed_mps", "pedestrian_command_mps",
+]
+INTERACTION_COLUMNS = [
+    "interaction_id", "vehicle_id", "pedestrian_id", "crossing_id", "start_time_s", "end_time_s", "vehicle_controlled",
+    "decisions", "games_played", "vehicle_boxes", "pedestrian_boxes", "vehicle_yield_prob", "pedestrian_yield_prob",
+    "vehicle_action", "pedestrian_action", "vehicle_slow_steps", "pedestrian_slow_steps", "passed_first",
+    "min_separation_m", "near_miss", "collision_sumo", "collision_geometric", "collision",
+]
+AGENT_COLUMNS = ["agent_id", "kind", "completed", "depart_s", "duration_s", "delay_s"]
+
+
+def separation(pedestrian_xy: np.ndarray, front_xy: np.ndarray, angle_deg: np.ndarray, length: float, width: float,
+               pedestrian_radius: float) -> np.ndarray:
+    """Gap (m) between a pedestrian's disc and a vehicle's rectangle; negative when they overlap.
+
+    SUMO's vehicle position is the middle of its front bumper; its angle is in degrees clockwise
+    from north, so the heading is ``(sin, cos)``.
+    """
+    heading = np.stack([np.sin(np.radians(angle_deg)), np.cos(np.radians(angle_deg))], axis=-1)
+    offset = pedestrian_xy - front_xy
+    along = np.sum(offset * heading, axis=-1)  # 0 at the front, -length at the back
+    lateral = offset[..., 0] * heading[..., 1] - offset[..., 1] * heading[..., 0]
+    outside_along = np.maximum(along, 0.0) + np.maximum(-length - along, 0.0)
+    outside_lateral = np.maximum(np.abs(lateral) - width / 2, 0.0)
+    return np.hypot(outside_along, outside_lateral) - pedestrian_radius
+
+
+def near_miss(vehicle_distance: np.ndarray, pedestrian_distance: np.ndarray, vehicle_speed: np.ndarray,
+              pedestrian_speed: np.ndarray, period: float, length: float, width: float, pedestrian_radius: float) -> np.ndarray:
+    """Both inside their crash boxes at once.
+
+    An agent's crash box is where its body overlaps the other's path (the vehicle: from its front
+    reaching the pedestrian's line until its back has left it; the pedestrian: within the
+    vehicle's half width of the lane centre line) extended by what it covers in one decision
+    period at its current speed: one held decision from touching. A vehicle standing at the
+    crossing is in no crash box; distances are signed, negative past the conflict point.
+    """
+    vehicle_in = (vehicle_distance > -(length + pedestrian_radius)) & (vehicle_distance < pedestrian_radius + vehicle_speed * period)
+    pedestrian_in = np.abs(pedestrian_distance) < width / 2 + pedestrian_radius + pedestrian_speed * period
+    return vehicle_in & pedestrian_in
+
+
+@dataclass
+class Interaction:
+    """The running record of one interaction."""
+
+    interaction_id: int
+    vehicle_id: str
+    pedestrian_id: str
+    crossing_id: str
+    start_time_s: float
+    vehicle_controlled: bool
+    end_time_s: float = math.nan
+    decisions: int = 0
+    games_played: int = 0
+    first: dict[str, Any] = field(default_factory=dict)
+    vehicle_slow_steps: int = 0
+    pedestrian_slow_steps: int = 0
+    passed_first: str = "none"
+    min_separation_m: float = math.inf
+    near_miss: bool = False
+    collision_sumo: bool = False
+    collision_geometric: bool = False
+
+    def row(self) -> dict[str, Any]:
+        first = self.first
+        return {
+            "interaction_id": self.interaction_id, "vehicle_id": self.vehicle_id, "pedestrian_id": self.pedestrian_id,
+            "crossing_id": self.crossing_id, "start_time_s": self.start_time_s, "end_time_s": self.end_time_s,
+            "vehicle_controlled": int(self.vehicle_controlled), "decisions": self.decisions, "games_played": self.games_played,
+            "vehicle_boxes": first.get("vehicle_boxes", ""), "pedestrian_boxes": first.get("pedestrian_boxes", ""),
+            "vehicle_yield_prob": first.get("vehicle_yield_prob", ""), "pedestrian_yield_prob": first.get("pedestrian_yield_prob", ""),
+            "vehicle_action": first.get("vehicle_action", ""), "pedestrian_action": first.get("pedestrian_action", ""),
+            "vehicle_slow_steps": self.vehicle_slow_steps, "pedestrian_slow_steps": self.pedestrian_slow_steps,
+            "passed_first": self.passed_first, "min_separation_m": round(self.min_separation_m, 3),
+            "near_miss": int(self.near_miss), "collision_sumo": int(self.collision_sumo),
+            "collision_geometric": int(self.collision_geometric),
+            "collision": int(self.collision_sumo or self.collision_geometric),
+        }
+
+
+class Recorder:
+    """Streams decisions and interactions to ``out_dir`` and keeps the counts for the summary."""
+
+    def __init__(self, out_dir: Path) -> None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        self.out_dir = out_dir
+        self._decisions_file = (out_dir / "decisions.csv").open("w", newline="")
+        self._interactions_file = (out_dir / "interactions.csv").open("w", newline="")
+        self.decisions = csv.DictWriter(self._decisions_file, DECISION_COLUMNS)
+        self.interactions = csv.DictWriter(self._interactions_file, INTERACTION_COLUMNS)
+        self.decisions.writeheader()
+        self.interactions.writeheader()
+        self.open: dict[tuple[str, str, str], Interaction] = {}
+        self.finished = {"interactions": 0, "games_played": 0, "near_misses": 0, "collisions": 0,
+                         "collisions_sumo": 0, "collisions_geometric": 0}
+        self.games_played = 0
+        self._next_id = 0
+
+    def interaction(self, key: tuple[str, str, str], time_s: float, vehicle_controlled: bool) -> Interaction:
+        """The open interaction of ``key`` (vehicle, pedestrian, crossing), opened if new."""
+        if key not in self.open:
+            self.open[key] = Interaction(self._next_id, *key, start_time_s=time_s, vehicle_controlled=vehicle_controlled)
+            self._next_id += 1
+        return self.open[key]
+
+    def close(self, key: tuple[str, str, str], time_s: float) -> None:
+        """Finish an interaction: write its row and add it to the counts."""
+        record = self.open.pop(key)
+        record.end_time_s = time_s
+        row = record.row()
+        self.interactions.writerow(row)
+        self.finished["interactions"] += 1
+        self.finished["games_played"] += int(record.games_played > 0)
+        self.finished["near_misses"] += row["near_miss"]
+        self.finished["collisions"] += row["collision"]
+        self.finished["collisions_sumo"] += row["collision_sumo"]
+        self.finished["collisions_geometric"] += row["collision_geometric"]
+
+    def close_all(self, time_s: float) -> None:
+        for key in list(self.open):
+            self.close(key, time_s)
+        self._decisions_file.flush()
+        self._interactions_file.flush()
+
+    def shutdown(self) -> None:
+        self._decisions_file.close()
+        self._interactions_file.close()
+
+
+def agent_delays(tripinfo: Path, agents_csv: Path) -> dict[str, Any]:
+    """Per-agent delay from SUMO's tripinfo (``timeLoss`` + ``departDelay``: time lost against
+    free flow, waiting to enter included), written to ``agents_csv``; returns the summary figures.
+
+    Unfinished trips (written by ``--tripinfo-output.write-unfinished``) count with the delay they
+    had so far: a frozen vehicle's delay is not hidden by its never arriving.
+    """
+    rows = []
+    if tripinfo.exists():
+        try:
+            root = ET.parse(tripinfo).getroot()
+        except ET.ParseError:
+            root = ET.Element("tripinfos")
+        for trip in root.iter("tripinfo"):
+            rows.append({"agent_id": trip.get("id"), "kind": "vehicle", "completed": int(float(trip.get("arrival", "-1")) >= 0),
+                         "depart_s": float(trip.get("depart")), "duration_s": float(trip.get("duration")),
+                         "delay_s": float(trip.get("timeLoss")) + max(float(trip.get("departDelay", "0")), 0.0)})
+        for person in root.iter("personinfo"):
+            walks = person.findall("walk")
+            completed = bool(walks) and all(float(w.get("arrival", "-1")) >= 0 for w in walks)
+            rows.append({"agent_id": person.get("id"), "kind": "pedestrian", "completed": int(completed),
+                         "depart_s": float(person.get("depart")),
+                         "duration_s": sum(float(w.get("duration", "0")) for w in walks),
+                         "delay_s": sum(float(w.get("timeLoss", "0")) for w in walks) + max(float(person.get("departDelay", "0") or 0), 0.0)})
+    with agents_csv.open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, AGENT_COLUMNS)
+        writer.writeheader()
+        writer.writerows(rows)
+
+    def mean_delay(kind: str) -> float | None:
+        delays = [r["delay_s"] for r in rows if r["kind"] == kind]
+        return round(float(np.mean(delays)), 3) if delays else None
+
+    return {
+        "vehicles_completed": sum(r["completed"] for r in rows if r["kind"] == "vehicle"),
+        "pedestrians_completed": sum(r["completed"] for r in rows if r["kind"] == "pedestrian"),
+        "vehicle_mean_delay_s": mean_delay("vehicle"),
+        "pedestrian_mean_delay_s": mean_delay("pedestrian"),
+    }
+
+
+def write_summary(path: Path, summary: dict[str, Any]) -> None:
+    path.write_text(json.dumps(summary, indent=2) + "\n")

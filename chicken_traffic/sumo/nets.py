@@ -1,0 +1,100 @@
+"""The networks of ``sumo_nets/``: plain-XML sources built with the wheel's netconvert or netgenerate.
+
+Builds are cached in ``sumo_nets/build/`` under a key of the sources' bytes, the build options and
+the SUMO version, so a changed source or a new SUMO rebuilds and an unchanged one never does.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.sumo import backend
+
+SOURCES_DIR = Path(__file__).resolve().parents[2] / "sumo_nets"
+"""``sumo_nets/`` of the repository (plain-XML sources)."""
+
+NETCONVERT_OPTIONS = ["--walkingareas", "--no-turnarounds", "--no-warnings", "--offset.disable-normalization"]
+NETGENERATE_OPTIONS = ["--no-warnings"]
+
+NETS = {
+    "openpodcar": "the paper's experiment: one orthogonal crossing, pod limited to 0.2 m/s",
+    "crosswalk": "an urban two-way street with a mid-block zebra crossing, 50 km/h",
+    "grid": "a 7x7 city grid, 100 m blocks, sidewalks and a crossing on every arm",
+}
+"""Every net of ``sumo_nets/`` and what it is."""
+
+
+def source_files(name: str, sources_dir: Path = SOURCES_DIR) -> list[Path]:
+    """The plain-XML sources of net ``name``: ``.nod/.edg/.con.xml`` or one ``.netgcfg``."""
+    files = [sources_dir / f"{name}.{kind}.xml" for kind in ("nod", "edg", "con")]
+    generated = sources_dir / f"{name}.netgcfg"
+    if generated.exists():
+        return [generated]
+    present = [path for path in files if path.exists()]
+    if not present or not files[0].exists() or not files[1].exists():
+        raise ChickenInputError(f"net {name!r} has no sources in {sources_dir}; known nets: {', '.join(NETS)}")
+    return present
+
+
+def build_net(name: str, sources_dir: Path = SOURCES_DIR, cache_dir: Path | None = None) -> Path:
+    """Build net ``name`` from its sources (or reuse the cached build); returns the ``.net.xml`` path."""
+    sources = source_files(name, sources_dir)
+    key = hashlib.sha256(backend.version().encode())
+    for path in sources:
+        key.update(path.name.encode() + b"\0" + path.read_bytes())
+    key.update(" ".join(NETCONVERT_OPTIONS + NETGENERATE_OPTIONS).encode())
+    cache_dir = cache_dir or sources_dir / "build"
+    target = cache_dir / f"{name}-{key.hexdigest()[:12]}.net.xml"
+    if target.exists():
+        return target
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    partial = target.with_suffix(f".{os.getpid()}.tmp")
+    if sources[0].suffix == ".netgcfg":
+        command = [backend.binary("netgenerate"), "-c", str(sources[0]), *NETGENERATE_OPTIONS]
+    else:
+        flags = {".nod.xml": "-n", ".edg.xml": "-e", ".con.xml": "-x"}
+        command = [backend.binary("netconvert"), *NETCONVERT_OPTIONS]
+        for path in sources:
+            command += [flags["." + ".".join(path.name.split(".")[-2:])], str(path)]
+    result = subprocess.run([*command, "-o", str(partial)], capture_output=True, text=True, env=backend.environment())
+    if result.returncode != 0:
+        partial.unlink(missing_ok=True)
+        message = (result.stderr.strip() or result.stdout.strip()).splitlines()
+        raise ChickenInputError(f"building net {name!r} failed: {message[-1] if message else 'no output'}")
+    partial.replace(target)  # atomic: parallel builders never see a half-written net
+    return target
+
+
+def resolve_net(net: str, sources_dir: Path = SOURCES_DIR) -> Path:
+    """A net name of ``sumo_nets/`` (built on demand) or a path to an existing ``.net.xml``."""
+    if net in NETS or (sources_dir / f"{net}.nod.xml").exists() or (sources_dir / f"{net}.netgcfg").exists():
+        return build_net(net, sources_dir)
+    path = Path(net)
+    if path.suffixes[-2:] != [".net", ".xml"]:
+        raise ChickenInputError(f"net {net!r} is neither a known net ({', '.join(NETS)}) nor a .net.xml file")
+    if not path.is_file():
+        raise ChickenInputError(f"net file {path} does not exist")
+    return path
+
+
+def crossings(net_path: Path) -> dict[str, list[str]]:
+    """Every pedestrian crossing of the net: crossing edge id -> the road edges it crosses.
+
+    Raises ChickenInputError when the file is not a SUMO network.
+    """
+    try:
+        root = ET.parse(net_path).getroot()
+    except (ET.ParseError, OSError) as exc:
+        raise ChickenInputError(f"net file {net_path} is not readable SUMO XML: {exc}") from None
+    if root.tag != "net":
+        raise ChickenInputError(f"net file {net_path} is not a SUMO network (root element <{root.tag}>, expected <net>)")
+    return {
+        edge.get("id"): edge.get("crossingEdges", "").split()
+        for edge in root.iter("edge")
+        if edge.get("function") == "crossing"
+    }

@@ -1,0 +1,377 @@
+"""One SUMO run through libsumo (TraCI with sumo-gui): pairs, batch decisions, speeds, records.
+
+Each decision step (every ``decision_period_s``):
+
+1. read every vehicle and person from libsumo subscriptions (one call for each kind);
+2. pair each vehicle with the pedestrians heading for a crossing its route crosses at the next
+   junction, both within ``lookahead_s`` at FAST speed of the conflict point;
+3. decide all live pairs (both still before the conflict point) with one batched
+   ``decide_distances`` call of the vehicle controller and one of the pedestrian controller;
+4. command speeds: a vehicle or pedestrian in several pairs takes the slowest of its commands;
+   the command is held until the next decision step;
+5. record decisions, interactions (separation, near misses, SUMO's collision reports).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from chicken_traffic.controller import FAST, SLOW, ChickenController
+from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.sumo import backend, demand, metrics, policies
+from chicken_traffic.sumo.conflicts import ConflictMap, build_conflict_map
+from chicken_traffic.sumo.nets import resolve_net
+from chicken_traffic.sumo.scenario import PEDESTRIAN_POLICIES, VEHICLE_POLICIES, Scenario, pass_time
+
+SHOWN_SLOW_FRACTION = 0.75
+"""An agent that does not play chicken "shows" SLOW when slower than this share of its desired speed."""
+
+
+@dataclass
+class _Vehicle:
+    route: tuple[str, ...]
+    controlled: bool
+    commanded: bool = False
+
+
+@dataclass
+class _Person:
+    edges: tuple[str, ...]
+    index: int = 0
+    command: float | None = None
+
+
+def controllers(scenario: Scenario) -> tuple[ChickenController, ChickenController]:
+    """The vehicle-role and pedestrian-role controllers, seeded from the scenario seed."""
+    vehicle_seed, pedestrian_seed, _ = (int(s.generate_state(1)[0]) for s in np.random.SeedSequence(scenario["seed"]).spawn(3))
+    settings = {
+        "u_crash": scenario["penalties"]["vehicle_s"], "pedestrian_u_crash": scenario["penalties"]["pedestrian_s"],
+        "vehicle_fast_speed": scenario["vehicles"]["speed_mps"], "pedestrian_fast_speed": scenario["pedestrians"]["speed_mps"],
+        "vehicle_box": scenario["boxes"]["vehicle_m"], "pedestrian_box": scenario["boxes"]["pedestrian_m"],
+        "pass_time": pass_time(scenario.config),
+    }
+    return (ChickenController(**settings, role="vehicle", seed=vehicle_seed),
+            ChickenController(**settings, role="pedestrian", seed=pedestrian_seed))
+
+
+def sumo_command(net: Path, routes: Path, out_dir: Path, scenario: Scenario, gui: bool) -> list[str]:
+    """The sumo (or sumo-gui) command line of a run."""
+    return [
+        backend.binary("sumo-gui" if gui else "sumo"), "-n", str(net), "-r", str(routes),
+        "--step-length", f"{scenario['step_length_s']:g}", "--end", f"{scenario['duration_s']:g}",
+        "--seed", str(scenario["seed"]), "--collision.action", "warn", "--collision.check-junctions", "true",
+        "--collision.mingap-factor", "0", "--collision-output", str(out_dir / "collisions.xml"),
+        "--pedestrian.striping.dawdling", "0", "--time-to-teleport", "-1", "--no-step-log", "true",
+        "--no-warnings", "true", "--tripinfo-output", str(out_dir / "tripinfo.xml"),
+        "--tripinfo-output.write-unfinished", "true", "--ignore-route-errors", "true",
+        *(["--start", "--quit-on-end"] if gui else []),
+    ]
+
+
+class Run:
+    """A prepared run: call :meth:`execute` once."""
+
+    def __init__(self, scenario: Scenario, policy: str, pedestrian_policy: str, out_dir: Path, gui: bool = False,
+                 progress: bool = True, conflicts: ConflictMap | None = None) -> None:
+        if policy not in VEHICLE_POLICIES:
+            raise ChickenInputError(f"vehicle policy {policy!r} is not one of {', '.join(VEHICLE_POLICIES)}")
+        if pedestrian_policy not in PEDESTRIAN_POLICIES:
+            raise ChickenInputError(f"pedestrian policy {pedestrian_policy!r} is not one of {', '.join(PEDESTRIAN_POLICIES)}")
+        self.scenario, self.policy, self.pedestrian_policy = scenario, policy, pedestrian_policy
+        self.out_dir, self.gui, self.progress = Path(out_dir), gui, progress
+        self.net = resolve_net(scenario["net"])
+        self.conflicts = conflicts or build_conflict_map(self.net)
+        self.crossings = frozenset(self.conflicts.crossing_ids)
+        self.vehicle_controller, self.pedestrian_controller = controllers(scenario)
+        self.vehicles: dict[str, _Vehicle] = {}
+        self.persons: dict[str, _Person] = {}
+        self.controlled_ids: set[str] = set()
+        self.sumo_collisions: set[tuple[str, str]] = set()
+        self.vehicle_collisions = 0
+        self._present_vehicles: Any = {}
+        self._present_persons: Any = {}
+
+    # -- set-up -----------------------------------------------------------------------------
+    def _start(self) -> Any:
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        routes = self.out_dir / "routes.rou.xml"
+        ignores = self.pedestrian_policy in ("chicken", "assertive")
+        self.controlled_ids = demand.write_routes(self.scenario, self.conflicts, routes, pedestrian_ignores_vehicles=ignores)
+        sim = backend.simulator(self.gui)
+        try:
+            sim.start(sumo_command(self.net, routes, self.out_dir, self.scenario, self.gui))
+        except Exception as exc:  # libsumo and traci raise their own types; all mean SUMO refused the input
+            raise ChickenInputError(f"SUMO could not start the scenario: {exc}") from None
+        import traci.constants as tc
+
+        self.tc = tc
+        sim.simulation.subscribe([tc.VAR_DEPARTED_VEHICLES_IDS, tc.VAR_DEPARTED_PERSONS_IDS])
+        return sim
+
+    def _on_departures(self, sim: Any, results: dict[int, Any]) -> None:
+        tc = self.tc
+        for vehicle_id in results.get(tc.VAR_DEPARTED_VEHICLES_IDS, ()):
+            sim.vehicle.subscribe(vehicle_id, [tc.VAR_LANE_ID, tc.VAR_LANEPOSITION, tc.VAR_ROUTE_INDEX, tc.VAR_SPEED,
+                                               tc.VAR_POSITION, tc.VAR_ANGLE, tc.VAR_ALLOWED_SPEED])
+            self.vehicles[vehicle_id] = _Vehicle(tuple(sim.vehicle.getRoute(vehicle_id)), vehicle_id in self.controlled_ids)
+        for person_id in results.get(tc.VAR_DEPARTED_PERSONS_IDS, ()):
+            sim.person.subscribe(person_id, [tc.VAR_ROAD_ID, tc.VAR_POSITION, tc.VAR_SPEED, tc.VAR_ANGLE, tc.VAR_NEXT_EDGE])
+            self.persons[person_id] = _Person(tuple(sim.person.getEdges(person_id)))
+
+    # -- pairing ----------------------------------------------------------------------------
+    def _person_crossings(self, person_id: str, road: str, next_edge: str) -> tuple[str, ...]:
+        """The crossing(s) a person is on or heading for next."""
+        if road in self.crossings:
+            return (road,)
+        if road.startswith(":"):
+            return (next_edge,) if next_edge in self.crossings else ()
+        person = self.persons[person_id]
+        edges = person.edges
+        if person.index < len(edges) and edges[person.index] != road and road in edges[person.index:]:
+            person.index = edges.index(road, person.index)
+        if person.index + 1 < len(edges):
+            return self.conflicts.crossings_between(edges[person.index], edges[person.index + 1])
+        return ()
+
+    def _pairs(self, vehicle_results: dict, person_results: dict) -> dict[str, np.ndarray]:
+        """Every tracked (vehicle, pedestrian, crossing) pair with signed distances to its conflict."""
+        tc, sc = self.tc, self.scenario
+        lookahead_v = sc["lookahead_s"] * sc["vehicles"]["speed_mps"]
+        lookahead_p = sc["lookahead_s"] * sc["pedestrians"]["speed_mps"]
+        behind_v = sc["vehicles"]["length_m"] + 2 * sc["boxes"]["vehicle_m"]
+        behind_p = 2 * sc["boxes"]["pedestrian_m"] + sc["vehicles"]["width_m"]
+        walkers: dict[str, list[tuple[str, tuple[float, float], float, float]]] = {}
+        for person_id, r in person_results.items():
+            road = r[tc.VAR_ROAD_ID]
+            for crossing in self._person_crossings(person_id, road, r[tc.VAR_NEXT_EDGE]):
+                walkers.setdefault(crossing, []).append((person_id, r[tc.VAR_POSITION], r[tc.VAR_ANGLE], road == crossing))
+        rows: list[tuple] = []
+        for vehicle_id, r in vehicle_results.items():
+            vehicle = self.vehicles[vehicle_id]
+            for conflict in self.conflicts.conflicts(r[tc.VAR_LANE_ID], vehicle.route, r[tc.VAR_ROUTE_INDEX]):
+                people = walkers.get(conflict.crossing)
+                distance = conflict.offset - r[tc.VAR_LANEPOSITION]
+                if not people or not -behind_v <= distance <= lookahead_v:
+                    continue
+                for person_id, xy, angle, on_crossing in people:
+                    dx, dy = conflict.point[0] - xy[0], conflict.point[1] - xy[1]
+                    gap = float(np.hypot(dx, dy))
+                    heading = np.radians(angle)
+                    if on_crossing and dx * np.sin(heading) + dy * np.cos(heading) < 0:
+                        gap = -gap  # walking away from the conflict point: past it
+                    if -behind_p <= gap <= lookahead_p:
+                        rows.append((vehicle_id, person_id, conflict.crossing, distance, gap, conflict.half_width,
+                                     r[tc.VAR_SPEED], min(r[tc.VAR_ALLOWED_SPEED], sc["vehicles"]["speed_mps"]),
+                                     r[tc.VAR_POSITION], r[tc.VAR_ANGLE], xy, person_results[person_id][tc.VAR_SPEED]))
+        if not rows:
+            return {}
+        columns = list(zip(*rows))
+        names = ["vehicle", "person", "crossing", "vehicle_distance", "pedestrian_distance", "half_width",
+                 "vehicle_speed", "vehicle_desired", "vehicle_xy", "vehicle_angle", "person_xy", "person_speed"]
+        return {name: np.array(column, dtype=object if i < 3 else float) for i, (name, column) in enumerate(zip(names, columns))}
+
+    # -- commands ---------------------------------------------------------------------------
+    def _vehicle_commands(self, sim: Any, pairs: dict[str, np.ndarray], live: np.ndarray, decision) -> np.ndarray:
+        """Command the policy's vehicles; returns each pair's vehicle command (NaN: none)."""
+        command = np.full(len(live), np.nan)
+        controlled = np.array([self.vehicles[v].controlled for v in pairs["vehicle"]], dtype=bool) & live
+        desired = pairs["vehicle_desired"]
+        if not controlled.any():
+            pass
+        elif self.policy == "chicken":
+            command[controlled] = policies.modulated_speed(desired, decision.speed_multiplier)[controlled]
+        elif self.policy == "never-yield":
+            command[controlled] = desired[controlled]
+        elif self.policy == "always-yield":
+            distance = pairs["vehicle_distance"] - pairs["half_width"]
+            command[controlled] = policies.yielding_speed(desired, distance, self.scenario["vehicles"]["decel_mps2"])[controlled]
+        per_vehicle: dict[str, float] = {}
+        for vehicle_id, speed in zip(pairs["vehicle"][controlled], command[controlled]):
+            per_vehicle[vehicle_id] = min(speed, per_vehicle.get(vehicle_id, np.inf))
+        mode = policies.SPEED_MODE_SUMO if self.policy == "always-yield" else policies.SPEED_MODE_NO_YIELD
+        for vehicle_id, speed in per_vehicle.items():
+            if not self.vehicles[vehicle_id].commanded:
+                sim.vehicle.setSpeedMode(vehicle_id, mode)
+                self.vehicles[vehicle_id].commanded = True
+            sim.vehicle.setSpeed(vehicle_id, float(speed))
+        for vehicle_id, vehicle in self.vehicles.items():
+            if vehicle.commanded and vehicle_id not in per_vehicle:  # no conflict ahead: SUMO drives again
+                vehicle.commanded = False
+                if vehicle_id in self._present_vehicles:
+                    sim.vehicle.setSpeed(vehicle_id, -1)
+                    sim.vehicle.setSpeedMode(vehicle_id, policies.SPEED_MODE_SUMO)
+        return command
+
+    def _pedestrian_commands(self, sim: Any, pairs: dict[str, np.ndarray], live: np.ndarray, decision) -> np.ndarray:
+        """Chicken pedestrians walk at FAST or half of it; returns each pair's pedestrian command."""
+        command = np.full(len(live), np.nan)
+        speed = self.scenario["pedestrians"]["speed_mps"]
+        if self.pedestrian_policy == "chicken" and live.any():
+            command[live] = policies.modulated_speed(np.full(len(live), speed), decision.speed_multiplier)[live]
+        per_person: dict[str, float] = {}
+        for person_id, value in zip(pairs["person"][live], command[live]):
+            if np.isfinite(value):
+                per_person[person_id] = min(value, per_person.get(person_id, np.inf))
+        for person_id, person in self.persons.items():
+            wanted = per_person.get(person_id, speed if person.command is not None else None)
+            if wanted is not None and wanted != person.command and person_id in self._present_persons:
+                sim.person.setSpeed(person_id, float(wanted))
+                person.command = None if person_id not in per_person else wanted
+        return command
+
+    # -- one decision step ------------------------------------------------------------------
+    def _decide(self, sim: Any, now: float, recorder: metrics.Recorder) -> None:
+        vehicle_results = sim.vehicle.getAllSubscriptionResults()
+        person_results = sim.person.getAllSubscriptionResults()
+        self._present_vehicles, self._present_persons = vehicle_results.keys(), person_results.keys()
+        pairs = self._pairs(vehicle_results, person_results) if vehicle_results and person_results else {}
+        if not pairs:
+            self._vehicle_commands(sim, {"vehicle": np.zeros(0, object), "vehicle_desired": np.zeros(0)}, np.zeros(0, bool), None)
+            self._pedestrian_commands(sim, {"person": np.zeros(0, object)}, np.zeros(0, bool), None)
+            self._close_missing(set(), now, recorder)
+            return
+        dv, dp = pairs["vehicle_distance"], pairs["pedestrian_distance"]
+        live = (dv > 0) & (dp > 0)
+        safe = lambda d: np.where(live, np.maximum(d, 0.0), np.nan)  # no game for pairs already past
+        vehicle_decision = self.vehicle_controller.decide_distances(safe(dv), safe(dp))
+        pedestrian_decision = self.pedestrian_controller.decide_distances(safe(dv), safe(dp))
+        vehicle_command = self._vehicle_commands(sim, pairs, live, vehicle_decision)
+        pedestrian_command = self._pedestrian_commands(sim, pairs, live, pedestrian_decision)
+        self._record(pairs, live, vehicle_decision, pedestrian_decision, vehicle_command, pedestrian_command, now, recorder)
+
+    def _record(self, pairs, live, vd, pd, vehicle_command, pedestrian_command, now: float, recorder: metrics.Recorder) -> None:
+        sc = self.scenario
+        gap = metrics.separation(np.stack(pairs["person_xy"]), np.stack(pairs["vehicle_xy"]), pairs["vehicle_angle"],
+                                 sc["vehicles"]["length_m"], sc["vehicles"]["width_m"], sc["pedestrians"]["width_m"] / 2)
+        dv, dp = pairs["vehicle_distance"], pairs["pedestrian_distance"]
+        near = metrics.near_miss(dv, dp, pairs["vehicle_speed"], pairs["person_speed"], sc["decision_period_s"],
+                                 sc["vehicles"]["length_m"], sc["vehicles"]["width_m"], sc["pedestrians"]["width_m"] / 2)
+        shown_vehicle = np.where(pairs["vehicle_speed"] < SHOWN_SLOW_FRACTION * pairs["vehicle_desired"], SLOW, FAST)
+        shown_person = np.where(pairs["person_speed"] < SHOWN_SLOW_FRACTION * sc["pedestrians"]["speed_mps"], SLOW, FAST)
+        seen = set()
+        for i, key in enumerate(zip(pairs["vehicle"], pairs["person"], pairs["crossing"])):
+            if key not in recorder.open and not live[i]:
+                continue  # first met already past the conflict: not an interaction
+            seen.add(key)
+            controlled = self.vehicles[key[0]].controlled
+            record = recorder.interaction(key, now, controlled)
+            record.min_separation_m = min(record.min_separation_m, float(gap[i]))
+            record.near_miss |= bool(near[i])
+            record.collision_geometric |= bool(gap[i] < 0)
+            record.collision_sumo |= (key[0], key[1]) in self.sumo_collisions
+            if record.passed_first == "none" and (dv[i] <= 0 or dp[i] <= 0):
+                record.passed_first = "tie" if dv[i] <= 0 and dp[i] <= 0 else ("vehicle" if dv[i] <= 0 else "pedestrian")
+            if not live[i]:
+                continue
+            vehicle_chicken = controlled and self.policy == "chicken"
+            vehicle_action = str(vd.action[i]) if vehicle_chicken else str(shown_vehicle[i])
+            pedestrian_action = str(pd.action[i]) if self.pedestrian_policy == "chicken" else str(shown_person[i])
+            interesting = bool(vd.interesting[i])
+            row = {
+                "time_s": round(now, 3), "interaction_id": record.interaction_id, "vehicle_id": key[0], "pedestrian_id": key[1],
+                "crossing_id": key[2], "vehicle_policy": self.policy if controlled else "sumo-default",
+                "pedestrian_policy": self.pedestrian_policy, "vehicle_distance_m": round(float(dv[i]), 3),
+                "pedestrian_distance_m": round(float(dp[i]), 3), "vehicle_boxes": int(vd.vehicle_boxes[i]),
+                "pedestrian_boxes": int(vd.pedestrian_boxes[i]), "game_boxes": int(vd.game_boxes[i]),
+                "interesting": int(interesting), "reason": str(vd.reason[i]),
+                "vehicle_yield_prob": _round(vd.vehicle_yield_prob[i]), "pedestrian_yield_prob": _round(vd.pedestrian_yield_prob[i]),
+                "vehicle_action": vehicle_action, "pedestrian_action": pedestrian_action,
+                "vehicle_speed_mps": round(float(pairs["vehicle_speed"][i]), 4), "vehicle_command_mps": _round(vehicle_command[i]),
+                "pedestrian_speed_mps": round(float(pairs["person_speed"][i]), 4), "pedestrian_command_mps": _round(pedestrian_command[i]),
+            }
+            recorder.decisions.writerow(row)
+            record.decisions += 1
+            record.vehicle_slow_steps += vehicle_action == SLOW
+            record.pedestrian_slow_steps += pedestrian_action == SLOW
+            if interesting:
+                record.games_played += 1
+                recorder.games_played += record.games_played == 1
+            if interesting and record.games_played == 1 or not record.first:
+                record.first = {k: row[k] for k in ("vehicle_boxes", "pedestrian_boxes", "vehicle_yield_prob",
+                                                    "pedestrian_yield_prob", "vehicle_action", "pedestrian_action")}
+        self._close_missing(seen, now, recorder)
+
+    def _close_missing(self, seen: set, now: float, recorder: metrics.Recorder) -> None:
+        for key in [k for k in recorder.open if k not in seen]:
+            recorder.close(key, now)
+
+    # -- the loop ---------------------------------------------------------------------------
+    def execute(self) -> dict[str, Any]:
+        """Run to the scenario's end (or Ctrl-C); write every output; return the summary."""
+        from tqdm import tqdm
+
+        sc = self.scenario
+        sim = self._start()
+        recorder = metrics.Recorder(self.out_dir)
+        every = max(1, round(sc["decision_period_s"] / sc["step_length_s"]))
+        steps = int(round(sc["duration_s"] / sc["step_length_s"]))
+        complete, step, started = False, 0, time.perf_counter()
+        bar = tqdm(total=round(sc["duration_s"]), unit="sim s", disable=not self.progress, leave=False,
+                   desc=f"{sc.name} {self.policy}/{self.pedestrian_policy}")
+        try:
+            for step in range(1, steps + 1):
+                sim.simulationStep()
+                self._on_departures(sim, sim.simulation.getSubscriptionResults())
+                for collision in sim.simulation.getCollisions():
+                    if collision.type in ("crossing", "walkingarea", "sharedLane") or collision.victim in self.persons:
+                        self.sumo_collisions.add((collision.collider, collision.victim))
+                    else:
+                        self.vehicle_collisions += 1
+                if step % every == 0:
+                    self._decide(sim, step * sc["step_length_s"], recorder)
+                if step % max(1, round(1.0 / sc["step_length_s"])) == 0 and self.progress:
+                    bar.update(1)
+                    bar.set_postfix(agents=len(self._present_vehicles) + len(self._present_persons), games=recorder.games_played,
+                                    refresh=False)
+            complete = True
+        except KeyboardInterrupt:
+            pass  # keep everything collected so far; the summary says incomplete
+        except Exception as exc:
+            if type(exc).__module__.split(".")[0] not in ("libsumo", "traci"):
+                raise
+            raise ChickenInputError(f"SUMO stopped at {step * sc['step_length_s']:g} s: {exc}") from None
+        finally:
+            bar.close()
+            wall = time.perf_counter() - started
+            recorder.close_all(step * sc["step_length_s"])
+            recorder.shutdown()
+            try:
+                sim.close()  # writes tripinfo.xml
+            except Exception:  # SUMO already gone after a fatal error; the outputs so far still count
+                pass
+        summary = self._summary(recorder, complete, step * sc["step_length_s"], wall)
+        metrics.write_summary(self.out_dir / "summary.json", summary)
+        return summary
+
+    def _summary(self, recorder: metrics.Recorder, complete: bool, sim_seconds: float, wall: float) -> dict[str, Any]:
+        delays = metrics.agent_delays(self.out_dir / "tripinfo.xml", self.out_dir / "agents.csv")
+        return {
+            "scenario": self.scenario.name, "net": str(self.scenario["net"]), "policy": self.policy,
+            "pedestrian_policy": self.pedestrian_policy, "seed": self.scenario["seed"],
+            "chicken_share": self.scenario["chicken_share"],
+            "vehicles_per_hour": self.scenario["vehicles"]["per_hour"],
+            "pedestrians_per_hour": self.scenario["pedestrians"]["per_hour"],
+            "sim_seconds": round(sim_seconds, 3), "wall_seconds": round(wall, 3),
+            "complete": complete, "vehicles_departed": len(self.vehicles), "pedestrians_departed": len(self.persons),
+            **delays,
+            "interactions": recorder.finished["interactions"], "games_played": recorder.finished["games_played"],
+            "near_misses": recorder.finished["near_misses"], "collisions": recorder.finished["collisions"],
+            "collisions_sumo": recorder.finished["collisions_sumo"],
+            "collisions_geometric": recorder.finished["collisions_geometric"],
+            "vehicle_vehicle_collisions": self.vehicle_collisions, "sumo_version": backend.version(),
+        }
+
+
+def _round(value: float) -> float | str:
+    return "" if not np.isfinite(value) else round(float(value), 4)
+
+
+def simulate(scenario: Scenario, policy: str, pedestrian_policy: str, out_dir: Path, gui: bool = False,
+             progress: bool = True) -> dict[str, Any]:
+    """Run ``scenario`` once with the given policies; outputs go to ``out_dir``; returns the summary."""
+    return Run(scenario, policy, pedestrian_policy, out_dir, gui=gui, progress=progress).execute()

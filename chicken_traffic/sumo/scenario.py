@@ -1,0 +1,209 @@
+"""Scenarios: one TOML file each (``scenarios/``), validated on load against :func:`default_config`.
+
+Every key has a default; a file sets only what differs. An unknown key, a value of the wrong type
+or out of range raises one ChickenInputError naming the key and what is allowed.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from chicken_traffic.errors import ChickenInputError
+
+VEHICLE_POLICIES = ("chicken", "sumo-default", "always-yield", "never-yield")
+PEDESTRIAN_POLICIES = ("chicken", "sumo-default", "assertive")
+DEMAND_KINDS = ("routes", "random")
+ARRIVALS = ("poisson", "regular")
+PASS_TIMES = ("boxes", "bodies")
+
+
+def default_config() -> dict[str, Any]:
+    """Every scenario key and its default (highway-env style): the file overrides these."""
+    return {
+        "name": "",
+        "net": "crosswalk",  # a net of sumo_nets/ or a path to a .net.xml
+        "duration_s": 600.0,
+        "step_length_s": 0.5,  # the controller's decision period
+        "decision_period_s": 0.5,
+        "seed": 0,
+        "policy": "chicken",  # vehicle policy when the CLI gives none
+        "chicken_share": 1.0,  # share of vehicles driven by the policy; the rest drive as SUMO does
+        "lookahead_s": 10.0,  # pairs are formed when both are this close (at FAST speed) to a conflict
+        # arrival-time gap below which a game is played: "boxes" (the controller's default, one box
+        # at FAST: the pod's 0.5 s), "bodies" (the time the two bodies need to clear each other), or seconds
+        "pass_time_s": "boxes",
+        "vehicles": {
+            "demand": "routes",  # "routes": per_hour on each route; "random": per_hour in total, random trips
+            "per_hour": 300.0,
+            "routes": [],
+            "arrivals": "poisson",
+            "speed_mps": 13.89,  # FAST: the desired speed (also the vType's maximum)
+            "length_m": 4.5,
+            "width_m": 1.8,
+            "accel_mps2": 2.6,
+            "decel_mps2": 4.5,
+            "start_distance_m": 0.0,  # > 0: depart this far before the route's first conflict
+        },
+        "pedestrians": {
+            "demand": "routes",
+            "per_hour": 300.0,
+            "routes": [],
+            "arrivals": "poisson",
+            "speed_mps": 1.3,  # FAST: the walking speed
+            "width_m": 0.48,
+            "policy": "chicken",  # pedestrian policy when the CLI gives none
+            "start_distance_m": [0.0, 0.0],  # > 0: start uniformly this far (min, max) from the conflict
+            "paired": False,  # trials: each pedestrian departs with a vehicle, after start_delay_s
+            "start_delay_s": [0.0, 0.0],
+        },
+        "penalties": {"vehicle_s": 100.0, "pedestrian_s": 3.0},
+        "boxes": {"vehicle_m": 7.0, "pedestrian_m": 0.65},
+    }
+
+
+def pass_time(config: dict[str, Any]) -> float | None:
+    """The controller's ``pass_time`` for a scenario (None: the controller's box-based default).
+
+    "bodies": the pedestrian crosses the vehicle's half width plus its own half width, and the
+    vehicle drives its length plus that half width, both at FAST.
+    """
+    v, p = config["vehicles"], config["pedestrians"]
+    if config["pass_time_s"] == "boxes":
+        return None
+    if config["pass_time_s"] == "bodies":
+        radius = p["width_m"] / 2
+        return (v["width_m"] / 2 + radius) / p["speed_mps"] + (v["length_m"] + radius) / v["speed_mps"]
+    return float(config["pass_time_s"])
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario: ``config`` has every key of :func:`default_config`."""
+
+    path: Path | None
+    config: dict[str, Any]
+
+    @property
+    def name(self) -> str:
+        return self.config["name"] or (self.path.stem if self.path else "scenario")
+
+    def __getitem__(self, key: str) -> Any:
+        return self.config[key]
+
+    def with_overrides(self, **changes: Any) -> Scenario:
+        """A copy with top-level or ``table.key`` values replaced (validated again)."""
+        config = copy.deepcopy(self.config)
+        for dotted, value in changes.items():
+            table, _, key = dotted.rpartition(".")
+            (config[table] if table else config)[key] = value
+        return Scenario(self.path, validate(config))
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file."""
+    path = Path(path)
+    if not path.is_file():
+        raise ChickenInputError(f"scenario file {path} does not exist")
+    try:
+        data = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ChickenInputError(f"scenario {path} is not valid TOML: {exc}") from None
+    return Scenario(path, validate(_merge(default_config(), data, "")))
+
+
+def _merge(defaults: dict[str, Any], given: dict[str, Any], prefix: str) -> dict[str, Any]:
+    merged = copy.deepcopy(defaults)
+    for key, value in given.items():
+        name = prefix + key
+        if key not in defaults:
+            raise ChickenInputError(f"unknown scenario key {name!r}; allowed: {', '.join(prefix + k for k in defaults)}")
+        if isinstance(defaults[key], dict):
+            if not isinstance(value, dict):
+                raise ChickenInputError(f"scenario key {name!r} must be a table [{name}]")
+            merged[key] = _merge(defaults[key], value, name + ".")
+        else:
+            merged[key] = value
+    return merged
+
+
+def _number(name: str, value: Any, low: float, high: float = math.inf, low_open: bool = False) -> float:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    if not ok or value < low or value > high or (low_open and value == low):
+        bracket = "(" if low_open else "["
+        raise ChickenInputError(f"scenario key {name!r} must be a number in {bracket}{low:g}, {high:g}], got {value!r}")
+    return float(value)
+
+
+def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> str:
+    if value not in allowed:
+        raise ChickenInputError(f"scenario key {name!r} must be one of {', '.join(allowed)}, got {value!r}")
+    return value
+
+
+def _routes(name: str, value: Any) -> list[list[str]]:
+    if not isinstance(value, list) or not all(
+        isinstance(route, list) and len(route) == 2 and all(isinstance(edge, str) and edge for edge in route) for route in value
+    ):
+        raise ChickenInputError(f"scenario key {name!r} must be a list of [from_edge, to_edge] pairs, got {value!r}")
+    return value
+
+
+def _interval(name: str, value: Any) -> list[float]:
+    if not (isinstance(value, list) and len(value) == 2):
+        raise ChickenInputError(f"scenario key {name!r} must be [min, max], got {value!r}")
+    low, high = (_number(name, v, 0.0, 1e4) for v in value)
+    if low > high:
+        raise ChickenInputError(f"scenario key {name!r} must have min <= max, got {value!r}")
+    return [low, high]
+
+
+def validate(config: dict[str, Any]) -> dict[str, Any]:
+    """Check every value of a merged config; returns it with numbers as floats."""
+    c = config
+    if not isinstance(c["name"], str):
+        raise ChickenInputError(f"scenario key 'name' must be a string, got {c['name']!r}")
+    if not (isinstance(c["net"], str) and c["net"]):
+        raise ChickenInputError(f"scenario key 'net' must be a net name or a .net.xml path, got {c['net']!r}")
+    c["duration_s"] = _number("duration_s", c["duration_s"], 0.0, 86400.0, low_open=True)
+    c["step_length_s"] = _number("step_length_s", c["step_length_s"], 0.001, 10.0)
+    c["decision_period_s"] = _number("decision_period_s", c["decision_period_s"], c["step_length_s"], 60.0)
+    if abs(round(c["decision_period_s"] / c["step_length_s"]) * c["step_length_s"] - c["decision_period_s"]) > 1e-9:
+        raise ChickenInputError("scenario key 'decision_period_s' must be a whole multiple of 'step_length_s'")
+    if isinstance(c["seed"], bool) or not isinstance(c["seed"], int) or c["seed"] < 0:
+        raise ChickenInputError(f"scenario key 'seed' must be a non-negative integer, got {c['seed']!r}")
+    _choice("policy", c["policy"], VEHICLE_POLICIES)
+    c["chicken_share"] = _number("chicken_share", c["chicken_share"], 0.0, 1.0)
+    c["lookahead_s"] = _number("lookahead_s", c["lookahead_s"], 0.0, 600.0, low_open=True)
+    if c["pass_time_s"] not in PASS_TIMES:
+        c["pass_time_s"] = _number("pass_time_s (or one of " + ", ".join(PASS_TIMES) + ")", c["pass_time_s"], 0.0, 600.0, low_open=True)
+    for table in ("vehicles", "pedestrians"):
+        t, p = c[table], f"{table}."
+        _choice(p + "demand", t["demand"], DEMAND_KINDS)
+        _choice(p + "arrivals", t["arrivals"], ARRIVALS)
+        t["per_hour"] = _number(p + "per_hour", t["per_hour"], 0.0, 1e6)
+        _routes(p + "routes", t["routes"])
+        if t["demand"] == "routes" and t["per_hour"] > 0 and not t["routes"]:
+            raise ChickenInputError(f"scenario key {p + 'routes'!r} must list [from_edge, to_edge] pairs when demand is 'routes'")
+        t["speed_mps"] = _number(p + "speed_mps", t["speed_mps"], 0.0, 100.0, low_open=True)
+        t["width_m"] = _number(p + "width_m", t["width_m"], 0.0, 10.0, low_open=True)
+    v = c["vehicles"]
+    for key in ("length_m", "accel_mps2", "decel_mps2"):
+        v[key] = _number("vehicles." + key, v[key], 0.0, 100.0, low_open=True)
+    v["start_distance_m"] = _number("vehicles.start_distance_m", v["start_distance_m"], 0.0, 1e4)
+    ped = c["pedestrians"]
+    _choice("pedestrians.policy", ped["policy"], PEDESTRIAN_POLICIES)
+    ped["start_distance_m"] = _interval("pedestrians.start_distance_m", ped["start_distance_m"])
+    ped["start_delay_s"] = _interval("pedestrians.start_delay_s", ped["start_delay_s"])
+    if not isinstance(ped["paired"], bool):
+        raise ChickenInputError(f"scenario key 'pedestrians.paired' must be true or false, got {ped['paired']!r}")
+    if ped["paired"] and ped["demand"] != "routes":
+        raise ChickenInputError("scenario key 'pedestrians.paired' needs pedestrians.demand = 'routes'")
+    for table, keys in (("penalties", ("vehicle_s", "pedestrian_s")), ("boxes", ("vehicle_m", "pedestrian_m"))):
+        for key in keys:
+            c[table][key] = _number(f"{table}.{key}", c[table][key], 0.0, 1e7, low_open=True)
+    return c
