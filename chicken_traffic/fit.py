@@ -442,10 +442,12 @@ def read_game_info_columns(path: str | Path, config: Mapping[str, Any] | None = 
 
     ``pod2_msgs/msg/GameInfo``: player 1 is the vehicle, player 2 the pedestrian. One recording
     is one subject (the file stem). Time is the header stamp (the log time when the stamp is
-    zero). A crossing ends where messages pause for more than ``crossing_gap_s`` or the
-    pedestrian's box count rises by more than 2 (walked back to the start). ``game_played`` is
-    the interesting flag; distances are box counts times the box sizes; the pedestrian's action
-    is inferred from the motion of ``player2_pose`` over the next decision period.
+    zero). A box count of -1 means no conflict (the project's ROS node writes that), a pose at
+    exactly (0, 0, 0) no pedestrian position. A crossing ends where messages pause for more than
+    ``crossing_gap_s`` or the pedestrian's box count rises more than 2 above its last known value
+    (walked back to the start). ``game_played`` is the interesting flag; distances are box counts
+    times the box sizes; the pedestrian's action is inferred from the motion of ``player2_pose``
+    over the next decision period.
     """
     from mcap.exceptions import McapError
     from mcap.reader import make_reader
@@ -459,20 +461,23 @@ def read_game_info_columns(path: str | Path, config: Mapping[str, Any] | None = 
             for _, _, message, info in reader.iter_decoded_messages(topics=[GAME_INFO_TOPIC]):
                 stamp = info.header.stamp.sec + info.header.stamp.nanosec * 1e-9
                 position = info.player2_pose.position
+                origin = position.x == position.y == position.z == 0.0
                 rows.append((stamp or message.log_time * 1e-9, bool(info.game_played), int(info.player1discrete),
-                             int(info.player2discrete), float(position.x), float(position.y)))
+                             int(info.player2discrete), math.nan if origin else float(position.x), math.nan if origin else float(position.y)))
         except McapError as exc:
             raise ChickenInputError(f"{path}: not a readable mcap recording of {GAME_INFO_TOPIC} ({type(exc).__name__}: {exc})") from None
         except AttributeError as exc:  # another message type on the topic
             raise ChickenInputError(f"{path}: {GAME_INFO_TOPIC} messages are not pod2_msgs/msg/GameInfo ({exc})") from None
     if not rows:
         raise ChickenInputError(f"{path}: no {GAME_INFO_TOPIC} messages")
-    rows.sort()
+    rows.sort(key=lambda row: row[0])
     time, played, vehicle_boxes, pedestrian_boxes, x, y = (list(column) for column in zip(*rows))
-    crossing, number = [], 0
-    for index in range(len(time)):
-        if index and (time[index] - time[index - 1] > settings["crossing_gap_s"] or pedestrian_boxes[index] > pedestrian_boxes[index - 1] + 2):
-            number += 1
+    crossing, number, last_known = [], 0, None
+    for index, boxes in enumerate(pedestrian_boxes):
+        rose = boxes >= 0 and last_known is not None and boxes > last_known + 2
+        if index and (time[index] - time[index - 1] > settings["crossing_gap_s"] or rose):
+            number, last_known = number + 1, None
+        last_known = boxes if boxes >= 0 else last_known
         crossing.append(number)
     return {
         "subject": [Path(path).stem] * len(time),

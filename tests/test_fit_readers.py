@@ -73,7 +73,9 @@ def game_info_message(time_s, played, vehicle_boxes, pedestrian_boxes, pedestria
 
 
 def write_recording(rows, subject, path, start_s=1_700_000_000.0):
-    """One subject's crossings as a ros2 .mcap of GameInfo; crossings 30 s apart, walking along -y."""
+    """One subject's crossings as a ros2 .mcap of GameInfo; crossings 60 s apart, walking along -y.
+
+    Vehicle boxes are -1 once it has passed (no conflict), as the project's ROS node writes them."""
     definition = GAME_INFO_MSG.read_text() + "".join(f"{'=' * 80}\nMSG: {name}\n{text}" for name, text in DEPENDENCIES.items())
     mine = np.flatnonzero(rows["subject"] == subject)
     with path.open("wb") as handle:
@@ -81,7 +83,7 @@ def write_recording(rows, subject, path, start_s=1_700_000_000.0):
         schema = writer.register_msgdef("pod2_msgs/msg/GameInfo", definition)
         for i in mine:
             time_s = start_s + 60.0 * rows["crossing"][i] + rows["time_s"][i]
-            message = game_info_message(time_s, rows["interesting"][i], max(rows["vehicle_boxes"][i], 0), rows["pedestrian_boxes"][i],
+            message = game_info_message(time_s, rows["interesting"][i], rows["vehicle_boxes"][i], rows["pedestrian_boxes"][i],
                                         (2.0, -rows["pedestrian_distance_m"][i]))
             writer.write_message(GAME_INFO_TOPIC, schema, message, log_time=int(time_s * 1e9))
         writer.finish()
@@ -148,3 +150,45 @@ def test_a_file_that_is_not_parquet_is_reported(tmp_path):
     bad.write_bytes(b"PAR? no")
     with pytest.raises(ChickenInputError, match="not a readable Parquet file"):
         read_observations(bad)
+
+
+def test_reads_recordings_written_by_the_ros_node_recorder(played, tmp_path):
+    """The node's recorder (cyclonedds CDR bytes, rosbags-generated schema) reads back the same."""
+    from vehicle_io.messages import GameInfo, Header, Point, Pose, stamp
+    from vehicle_io.recording import McapRecorder
+
+    mine = np.flatnonzero(played["subject"] == 4)
+    path = tmp_path / "node.mcap"
+    recorder = McapRecorder(path, {"test": True})
+    start_ns = 1_700_000_000 * 10**9
+    for i in mine:
+        time_ns = start_ns + int(round((60.0 * played["crossing"][i] + played["time_s"][i]) * 1e9))
+        walking = played["pedestrian_distance_m"][i]
+        recorder.write(GAME_INFO_TOPIC, GameInfo(
+            header=Header(stamp(time_ns), "map"), game_played=bool(played["interesting"][i]),
+            player1discrete=int(played["vehicle_boxes"][i]), player2discrete=int(played["pedestrian_boxes"][i]),
+            player2_pose=Pose(position=Point(2.0, -walking, 0.0))), time_ns)
+    recorder.write("/other_topic", GameInfo(), start_ns)
+    recorder.close(True)
+    columns = read_game_info_columns(path)
+    assert columns["crossing"] == list(played["crossing"][mine])
+    assert columns["pedestrian_boxes"] == list(played["pedestrian_boxes"][mine])
+    assert columns["vehicle_boxes"] == list(played["vehicle_boxes"][mine])
+    assert np.allclose(columns["time_s"], 1_700_000_000 + 60.0 * played["crossing"][mine] + played["time_s"][mine])
+    assert np.allclose(columns["pedestrian_y"], -played["pedestrian_distance_m"][mine])
+
+
+def test_no_conflict_rows_and_missing_poses_do_not_split_or_mislead_a_crossing(tmp_path):
+    definition = GAME_INFO_MSG.read_text() + "".join(f"{'=' * 80}\nMSG: {name}\n{text}" for name, text in DEPENDENCIES.items())
+    path = tmp_path / "gaps.mcap"
+    boxes = [30, 29, 28, -1, -1, 26, 25, 24, -1, 0, 31, 30]  # lost the conflict twice, then a new crossing at 31
+    with path.open("wb") as handle:
+        writer = Writer(handle)
+        schema = writer.register_msgdef("pod2_msgs/msg/GameInfo", definition)
+        for i, n in enumerate(boxes):
+            xy = (0.0, 0.0) if n < 0 else (1.0, 0.2 * n)
+            writer.write_message(GAME_INFO_TOPIC, schema, game_info_message(10.0 + 0.5 * i, n >= 0, n, n, xy), log_time=1)
+        writer.finish()
+    columns = read_game_info_columns(path)
+    assert columns["crossing"] == [0] * 10 + [1, 1]
+    assert np.isnan(columns["pedestrian_x"][3]) and columns["pedestrian_x"][2] == 1.0
