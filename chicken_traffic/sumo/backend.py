@@ -33,16 +33,33 @@ def environment() -> dict[str, str]:
     return {**os.environ, "SUMO_HOME": str(sumo_home())}
 
 
-def simulator(gui: bool = False) -> ModuleType:
-    """libsumo (in-process, the fast default) or, for ``gui``, TraCI (sumo-gui needs a socket)."""
+def simulator(traci: bool = False) -> ModuleType:
+    """libsumo (in-process, the fast default) or TraCI (a socket to a sumo process; sumo-gui needs it)."""
     os.environ.setdefault("SUMO_HOME", str(sumo_home()))
     # libsumo prints a pyarrow version warning on stdout at import; keep stdout for our table.
     with contextlib.redirect_stdout(io.StringIO()):
-        if gui:
+        if traci:
             import traci as module
         else:
             import libsumo as module
     return module
+
+
+@contextlib.contextmanager
+def native_stderr(sink: Path):
+    """Send file descriptor 2 (where SUMO's C++ code prints its errors) to ``sink`` meanwhile."""
+    import sys
+
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with sink.open("w") as handle:
+        os.dup2(handle.fileno(), 2)
+        try:
+            yield
+        finally:
+            sys.stderr.flush()
+            os.dup2(saved, 2)
+            os.close(saved)
 
 
 def version() -> str:

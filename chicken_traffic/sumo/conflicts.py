@@ -117,7 +117,10 @@ def build_conflict_map(net_path: Path) -> ConflictMap:
     crossing_edges = read_crossings(net_path)
     if not crossing_edges:
         raise ChickenInputError(f"net {net_path} has no pedestrian crossings; build it with crossings (see sumo_nets/)")
-    net = sumolib.net.readNet(str(net_path), withInternal=True, withPedestrianConnections=True)
+    try:
+        net = sumolib.net.readNet(str(net_path), withInternal=True, withPedestrianConnections=True)
+    except Exception as exc:  # sumolib raises whatever its SAX handler met
+        raise ChickenInputError(f"net file {net_path} could not be read by sumolib: {exc}") from None
     by_node: dict[str, list[tuple[str, np.ndarray, float]]] = {}
     for crossing_id in crossing_edges:
         edge = net.getEdge(crossing_id)

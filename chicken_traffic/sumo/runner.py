@@ -77,13 +77,14 @@ class Run:
     """A prepared run: call :meth:`execute` once."""
 
     def __init__(self, scenario: Scenario, policy: str, pedestrian_policy: str, out_dir: Path, gui: bool = False,
-                 progress: bool = True, conflicts: ConflictMap | None = None) -> None:
+                 progress: bool = True, conflicts: ConflictMap | None = None, traci: bool = False) -> None:
         if policy not in VEHICLE_POLICIES:
             raise ChickenInputError(f"vehicle policy {policy!r} is not one of {', '.join(VEHICLE_POLICIES)}")
         if pedestrian_policy not in PEDESTRIAN_POLICIES:
             raise ChickenInputError(f"pedestrian policy {pedestrian_policy!r} is not one of {', '.join(PEDESTRIAN_POLICIES)}")
         self.scenario, self.policy, self.pedestrian_policy = scenario, policy, pedestrian_policy
         self.out_dir, self.gui, self.progress = Path(out_dir), gui, progress
+        self.traci = traci or gui  # sumo-gui needs TraCI's socket; libsumo otherwise (faster)
         self.net = resolve_net(scenario["net"])
         self.conflicts = conflicts or build_conflict_map(self.net)
         self.crossings = frozenset(self.conflicts.crossing_ids)
@@ -102,16 +103,24 @@ class Run:
         routes = self.out_dir / "routes.rou.xml"
         ignores = self.pedestrian_policy in ("chicken", "assertive")
         self.controlled_ids = demand.write_routes(self.scenario, self.conflicts, routes, pedestrian_ignores_vehicles=ignores)
-        sim = backend.simulator(self.gui)
+        sim = backend.simulator(self.traci)
         try:
-            sim.start(sumo_command(self.net, routes, self.out_dir, self.scenario, self.gui))
+            with backend.native_stderr(self.out_dir / "sumo-errors.log"):
+                sim.start(sumo_command(self.net, routes, self.out_dir, self.scenario, self.gui))
         except Exception as exc:  # libsumo and traci raise their own types; all mean SUMO refused the input
-            raise ChickenInputError(f"SUMO could not start the scenario: {exc}") from None
+            raise ChickenInputError(f"SUMO could not start the scenario: {self._sumo_error(exc)}") from None
         import traci.constants as tc
 
         self.tc = tc
         sim.simulation.subscribe([tc.VAR_DEPARTED_VEHICLES_IDS, tc.VAR_DEPARTED_PERSONS_IDS])
         return sim
+
+    def _sumo_error(self, exc: Exception) -> str:
+        """SUMO's own last error line (from its error log), else the exception's text."""
+        log = self.out_dir / "sumo-errors.log"
+        lines = [line for line in log.read_text().splitlines() if line.strip()] if log.exists() else []
+        errors = [line for line in lines if line.startswith("Error")]
+        return (errors or lines or [str(exc)])[-1]
 
     def _on_departures(self, sim: Any, results: dict[int, Any]) -> None:
         tc = self.tc
@@ -334,16 +343,13 @@ class Run:
         except Exception as exc:
             if type(exc).__module__.split(".")[0] not in ("libsumo", "traci"):
                 raise
-            raise ChickenInputError(f"SUMO stopped at {step * sc['step_length_s']:g} s: {exc}") from None
+            raise ChickenInputError(f"SUMO stopped at {step * sc['step_length_s']:g} s: {self._sumo_error(exc)}") from None
         finally:
             bar.close()
             wall = time.perf_counter() - started
             recorder.close_all(step * sc["step_length_s"])
             recorder.shutdown()
-            try:
-                sim.close()  # writes tripinfo.xml
-            except Exception:  # SUMO already gone after a fatal error; the outputs so far still count
-                pass
+            _close_quietly(sim)  # writes tripinfo.xml
         summary = self._summary(recorder, complete, step * sc["step_length_s"], wall)
         metrics.write_summary(self.out_dir / "summary.json", summary)
         return summary
@@ -364,7 +370,16 @@ class Run:
             "collisions_sumo": recorder.finished["collisions_sumo"],
             "collisions_geometric": recorder.finished["collisions_geometric"],
             "vehicle_vehicle_collisions": self.vehicle_collisions, "sumo_version": backend.version(),
+            "interface": "traci" if self.traci else "libsumo",
         }
+
+
+def _close_quietly(sim: Any) -> None:
+    """Close SUMO; after a fatal error it may be gone already, and what was written still counts."""
+    try:
+        sim.close()
+    except Exception:
+        pass
 
 
 def _round(value: float) -> float | str:
@@ -372,6 +387,9 @@ def _round(value: float) -> float | str:
 
 
 def simulate(scenario: Scenario, policy: str, pedestrian_policy: str, out_dir: Path, gui: bool = False,
-             progress: bool = True) -> dict[str, Any]:
-    """Run ``scenario`` once with the given policies; outputs go to ``out_dir``; returns the summary."""
-    return Run(scenario, policy, pedestrian_policy, out_dir, gui=gui, progress=progress).execute()
+             progress: bool = True, traci: bool = False) -> dict[str, Any]:
+    """Run ``scenario`` once with the given policies; outputs go to ``out_dir``; returns the summary.
+
+    ``traci``: drive SUMO through TraCI's socket instead of libsumo (``gui`` implies it).
+    """
+    return Run(scenario, policy, pedestrian_policy, out_dir, gui=gui, progress=progress, traci=traci).execute()

@@ -1,0 +1,50 @@
+"""``chicken-traffic simulate``: one SUMO run of a scenario with a vehicle and a pedestrian policy."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from chicken_traffic.sumo.scenario import PEDESTRIAN_POLICIES, VEHICLE_POLICIES
+
+EXIT_INTERRUPTED = 130
+
+SUMMARY_KEYS = ["sim_seconds", "wall_seconds", "vehicles_completed", "pedestrians_completed", "vehicle_mean_delay_s",
+                "pedestrian_mean_delay_s", "interactions", "games_played", "near_misses", "collisions"]
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "simulate",
+        help="run a SUMO crosswalk scenario with Chicken (or baseline) vehicles and pedestrians",
+        description="Run a scenario (scenarios/*.toml) in SUMO through libsumo. Writes decisions.csv, "
+        "interactions.csv, agents.csv, tripinfo.xml, collisions.xml and summary.json to --out.",
+    )
+    parser.add_argument("scenario", type=Path, help="scenario TOML file, e.g. scenarios/crosswalk.toml")
+    parser.add_argument("--policy", choices=VEHICLE_POLICIES, help="vehicle policy (default: the scenario's)")
+    parser.add_argument("--pedestrians", choices=PEDESTRIAN_POLICIES, help="pedestrian policy (default: the scenario's)")
+    parser.add_argument("--seed", type=int, help="seed of demand and decisions (default: the scenario's)")
+    parser.add_argument("--duration", type=float, metavar="SECONDS", help="simulated seconds (default: the scenario's)")
+    parser.add_argument("--out", type=Path, help="output directory (default results/sumo/SCENARIO-POLICY-PEDESTRIANS-SEED)")
+    parser.add_argument("--gui", action="store_true", help="watch it in sumo-gui (through TraCI)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from chicken_traffic.sumo.runner import simulate
+    from chicken_traffic.sumo.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    overrides = {key: value for key, value in (("seed", args.seed), ("duration_s", args.duration)) if value is not None}
+    scenario = scenario.with_overrides(**overrides) if overrides else scenario
+    policy = args.policy or scenario["policy"]
+    pedestrians = args.pedestrians or scenario["pedestrians"]["policy"]
+    out = args.out or Path("results/sumo") / f"{scenario.name}-{policy}-{pedestrians}-{scenario['seed']}"
+    summary = simulate(scenario, policy, pedestrians, out, gui=args.gui, progress=not args.quiet)
+    print(f"{scenario.name}: vehicles {policy}, pedestrians {pedestrians}, seed {scenario['seed']}"
+          + ("" if summary["complete"] else "  (INCOMPLETE: interrupted)"))
+    for key in SUMMARY_KEYS:
+        print(f"  {key:24s} {summary[key]}")
+    print(out / "summary.json")
+    return 0 if summary["complete"] else EXIT_INTERRUPTED
