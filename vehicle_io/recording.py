@@ -80,6 +80,7 @@ class Recording:
 
     config: dict[str, Any] | None = None
     complete: bool = False
+    """The end marker was found (it may precede the last chunk: check ``truncated`` too)."""
     truncated: bool = False
 
 

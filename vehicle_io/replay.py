@@ -76,7 +76,7 @@ def replay(path: str | Path, seed: int | None = None, progress: bool = False) ->
     keys: dict[str, str] = {}
     last_output: Any = None
     quiet = logging.getLogger("vehicle_io")
-    level, quiet.level = quiet.level, logging.ERROR  # the recorded run has logged its drops already
+    level, quiet.level = quiet.level, logging.CRITICAL + 1  # the recorded run has logged its drops and errors already
     if progress:
         from tqdm import tqdm
 
@@ -111,7 +111,8 @@ def replay(path: str | Path, seed: int | None = None, progress: bool = False) ->
         quiet.level = level
     if report is None:
         raise ChickenInputError(f"{path} holds no messages of a chicken-traffic ros-bridge run")
-    report.complete, report.truncated = found.complete, found.truncated
+    # The end marker can precede the last chunk in the file, so a cut file may still hold it.
+    report.complete, report.truncated = found.complete and not found.truncated, found.truncated
     return report
 
 

@@ -125,8 +125,11 @@ class CycloneTransport:
         self._stopped = False
         while not self._stopped:
             deadline = next_tick if until_ns is None else min(next_tick, until_ns)
-            if deadline > self.now_ns():
-                self._waitset.wait_until(deadline)
+            remaining = deadline - self.now_ns()
+            if remaining > 0:
+                # Not wait_until: in cyclonedds 11.0.1 it hands Cyclone a one-pointer buffer for the list of
+                # triggered conditions, which overflows (a segfault) when several readers have data at once.
+                self._waitset.wait(remaining)
             self._dispatch()
             now = self.now_ns()
             if now >= next_tick:

@@ -68,13 +68,16 @@ def run(args: argparse.Namespace) -> int:
     node = ChickenSpeedModulator(transport, config)
     if args.record is not None:
         node.recorder = McapRecorder(args.record, node.config)
-    terminated: list[int] = []
+    stopped_by: list[int] = []
 
-    def on_sigterm(signum: int, _frame: object) -> None:
-        terminated.append(signum)
+    def on_signal(signum: int, _frame: object) -> None:
+        """Stop between two callbacks, so the recording is closed cleanly; a second Ctrl-C interrupts at once."""
+        stopped_by.append(signum)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         node.stop()
 
-    signal.signal(signal.SIGTERM, on_sigterm)
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, on_signal)
     logging.getLogger("vehicle_io").info(
         "%s on domain %s, %s -> %s, seed %d%s", transport.name, getattr(transport, "domain_id", "ROS_DOMAIN_ID"),
         config["topics"]["cmd_vel"], config["topics"]["cmd_vel_out"], node.core.seed,
@@ -85,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         interrupted = True
     finally:
-        interrupted = interrupted or bool(terminated)
+        interrupted = interrupted or bool(stopped_by)
         ended_early = interrupted and args.duration is not None
         if node.recorder is not None:
             node.recorder.close(complete=not ended_early, reason="interrupted" if interrupted else "ended")

@@ -1,0 +1,232 @@
+"""Safety invariants of the modulator: never faster than nav2, angular untouched, no crash on bad input."""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+pytest.importorskip("cyclonedds")
+
+from vehicle_io import messages as m  # noqa: E402
+from vehicle_io.config import default_config  # noqa: E402
+from vehicle_io.core import ModulatorCore  # noqa: E402
+from vehicle_io.modulation import modulate  # noqa: E402
+from vehicle_io.outputs import conflict_marker, game_info  # noqa: E402
+
+SECOND = 1_000_000_000
+T0 = 1_700_000_000 * SECOND
+
+any_floats = st.floats(allow_nan=True, allow_infinity=True)
+finite = st.floats(-1e3, 1e3)
+twists = st.builds(m.Twist, linear=st.builds(m.Vector3, x=any_floats, y=any_floats, z=any_floats),
+                   angular=st.builds(m.Vector3, x=any_floats, y=any_floats, z=any_floats))
+
+
+def assert_not_faster(command: m.Twist, published: m.Twist) -> None:
+    for axis in "xyz":
+        sent, got = getattr(command.linear, axis), getattr(published.linear, axis)
+        assert abs(got) <= abs(sent) and (got == 0 or math.copysign(1, got) == math.copysign(1, sent))
+        assert getattr(published.angular, axis) == getattr(command.angular, axis)
+
+
+finite_twists = st.builds(m.Twist, linear=st.builds(m.Vector3, x=finite, y=finite, z=finite),
+                          angular=st.builds(m.Vector3, x=finite, y=finite, z=finite))
+
+
+@given(command=finite_twists, multiplier=st.one_of(st.floats(allow_nan=True), st.sampled_from([0.5, 1.0])))
+def test_modulate_never_faster_and_keeps_angular(command, multiplier):
+    published = modulate(command, multiplier)
+    assert_not_faster(command, published)
+    if command.linear.x < 0:
+        assert published == command
+
+
+# -- the core fed arbitrary message sequences -------------------------------------------------------
+
+def header(t_ns: int, frame: str = "map") -> m.Header:
+    return m.Header(m.stamp(t_ns), frame)
+
+
+frames = st.sampled_from(["map", "map", "odom", ""])
+coordinates = st.one_of(finite, st.sampled_from([math.nan, math.inf, 5e7]))
+xy_points = st.builds(lambda x, y: m.Point(x, y, 0.0), coordinates, coordinates)
+
+
+@st.composite
+def events(draw):
+    kind = draw(st.sampled_from(["pose", "plan", "detections", "cmd_vel", "tick"]))
+    dt = draw(st.integers(0, SECOND // 2))
+    frame = draw(frames)
+    if kind == "pose":
+        message = m.PoseWithCovarianceStamped(pose=m.PoseWithCovariance(m.Pose(draw(xy_points))))
+    elif kind == "plan":
+        message = m.Path(poses=[m.PoseStamped(pose=m.Pose(p)) for p in draw(st.lists(xy_points, max_size=5))])
+    elif kind == "detections":
+        message = m.Detection3DArray(detections=[
+            m.Detection3D(bbox=m.BoundingBox3D(m.Pose(p)), id=i)
+            for p, i in draw(st.lists(st.tuples(xy_points, st.sampled_from(["", "1", "2"])), max_size=3))
+        ])
+    else:
+        message = draw(twists)
+    return kind, dt, frame, message
+
+
+@given(sequence=st.lists(events(), max_size=40), seed=st.integers(0, 2**31 - 1))
+def test_core_never_raises_and_never_speeds_up(sequence, seed):
+    config = default_config()
+    config["controller"]["seed"] = seed
+    core = ModulatorCore(config)
+    now = T0
+    for kind, dt, frame, message in sequence:
+        now += dt
+        if kind == "cmd_vel":
+            published = core.on_cmd_vel(message)
+            finite_command = all(math.isfinite(v) for v in (*vars(message.linear).values(), *vars(message.angular).values()))
+            assert (published is None) == (not finite_command)
+            if published is not None:
+                assert_not_faster(message, published)
+        elif kind == "tick":
+            record = core.decide(now)
+            assert record.speed_multiplier in (1.0, 0.5)
+            game_info(record, "map").serialize()  # every decision is publishable
+            conflict_marker(record, "map", SECOND).serialize()
+        else:
+            message.header = header(now, frame)
+            getattr(core, f"on_{kind}")(message, now)
+
+
+# -- the pass-through cases, the drops and the error path ---------------------------------------------
+
+def make_core(**settings) -> ModulatorCore:
+    config = default_config()
+    config["controller"]["seed"] = 0
+    config.update(settings)
+    return ModulatorCore(config)
+
+
+def pose(t_ns: int, x: float = 0.0, y: float = 0.0, frame: str = "map") -> m.PoseWithCovarianceStamped:
+    return m.PoseWithCovarianceStamped(header(t_ns, frame), m.PoseWithCovariance(m.Pose(m.Point(x, y, 0.0))))
+
+
+def plan(t_ns: int, points=((0.0, 0.0), (10.0, 0.0)), frame: str = "map") -> m.Path:
+    return m.Path(header(t_ns, frame), [m.PoseStamped(header(t_ns, frame), m.Pose(m.Point(x, y, 0.0))) for x, y in points])
+
+
+def detection(t_ns: int, x: float, y: float, track: str = "7", frame: str = "map") -> m.Detection3DArray:
+    return m.Detection3DArray(header(t_ns, frame), [m.Detection3D(header(t_ns, frame), [], m.BoundingBox3D(m.Pose(m.Point(x, y, 0.9))), track)])
+
+
+def walking_pedestrian(core: ModulatorCore, t_ns: int) -> None:
+    """A pedestrian crossing the path at x = 0.4 m at 0.4 m/s, arriving when the vehicle does (a game)."""
+    core.on_detections(detection(t_ns - SECOND // 10, 0.4, -0.84), t_ns - SECOND // 10)
+    core.on_detections(detection(t_ns, 0.4, -0.80), t_ns)
+
+
+COMMAND = m.Twist(m.Vector3(0.2, 0.0, 0.0), m.Vector3(0.0, 0.0, 0.3))
+
+
+@pytest.mark.parametrize("missing, reason", [("pose", "no-pose"), ("plan", "no-plan"), ("pedestrian", "no-pedestrian")])
+def test_missing_input_passes_nav2_through(missing, reason):
+    core = make_core()
+    if missing != "pose":
+        core.on_pose(pose(T0), T0)
+    if missing != "plan":
+        core.on_plan(plan(T0), T0)
+    if missing != "pedestrian":
+        walking_pedestrian(core, T0)
+    record = core.decide(T0)
+    assert (record.reason, record.action, record.game_played) == (reason, "FAST", False)
+    assert core.on_cmd_vel(COMMAND) == COMMAND
+    info = game_info(record, "map")
+    assert not info.game_played and not info.yielding and info.player1discrete == -1 and math.isnan(info.player1yieldprob)
+
+
+def test_stale_pedestrian_and_pose_pass_through():
+    core = make_core()
+    core.on_pose(pose(T0), T0)
+    core.on_plan(plan(T0), T0)
+    walking_pedestrian(core, T0)
+    assert core.decide(T0).reason == "game"
+    later = T0 + int(1.2 * SECOND)  # the track is older than pedestrian_timeout (1 s) ...
+    core.on_pose(pose(later), later)
+    assert core.decide(later).reason == "pedestrian-timeout"
+    assert core.on_cmd_vel(COMMAND) == COMMAND
+    walking_pedestrian(core, later + 3 * SECOND)  # ... and the pose older than pose_timeout
+    assert core.decide(later + 3 * SECOND).reason == "pose-timeout"
+
+
+def test_a_game_modulates_by_the_drawn_action():
+    actions = set()
+    for seed in range(12):
+        core = make_core(controller={**default_config()["controller"], "seed": seed})
+        core.on_pose(pose(T0), T0)
+        core.on_plan(plan(T0), T0)
+        walking_pedestrian(core, T0)
+        record = core.decide(T0)
+        assert record.game_played and record.reason == "game" and record.pedestrian_track == "7"
+        assert record.vehicle_boxes == 5 and record.pedestrian_boxes == 4 and record.game_boxes == 4
+        assert record.pedestrian_velocity == pytest.approx((0.0, 0.4))
+        published = core.on_cmd_vel(COMMAND)
+        assert published.linear.x == pytest.approx(0.2 * record.speed_multiplier) and published.angular == COMMAND.angular
+        reverse = m.Twist(m.Vector3(-0.2, 0.0, 0.0), m.Vector3(0.0, 0.0, 0.3))
+        assert core.on_cmd_vel(reverse) == reverse
+        info = game_info(record, "map")
+        assert info.yielding == (record.action == "SLOW") and info.player1yieldprob == record.vehicle_yield_prob
+        assert (info.player1discrete, info.player2discrete) == (5, 4)
+        actions.add(record.action)
+    assert actions == {"FAST", "SLOW"}, "the vehicle's mixed strategy at (4, 4) draws both actions"
+
+
+@pytest.mark.parametrize("bad, topic", [
+    (lambda: pose(T0, math.nan, 0.0), "pose"),
+    (lambda: pose(T0, frame="odom"), "pose"),
+    (lambda: plan(T0, points=()), "plan"),
+    (lambda: plan(T0, points=((1.0, 1.0),)), "plan"),
+    (lambda: plan(T0, points=((1.0, 1.0), (1.0, 1.0))), "plan"),
+    (lambda: plan(T0, points=((0.0, 0.0), (math.inf, 0.0))), "plan"),
+    (lambda: detection(T0, math.nan, 1.0), "detections"),
+    (lambda: detection(T0, 1.0, 1.0, frame="base_link"), "detections"),
+])
+def test_malformed_messages_are_dropped_with_one_log_line(bad, topic, caplog):
+    core = make_core()
+    with caplog.at_level(logging.WARNING, logger="vehicle_io"):
+        getattr(core, f"on_{topic}")(bad(), T0)
+    assert len(caplog.records) == 1 and topic in caplog.records[0].getMessage()
+    assert core.dropped[topic] == 1
+    assert core.pose is None and core.plan is None and not core.tracker.tracks
+    assert core.decide(T0).dropped == 1
+
+
+def test_an_exception_in_the_decision_code_means_slow_and_is_counted(caplog):
+    core = make_core()
+    core.on_plan(plan(T0), T0)
+    walking_pedestrian(core, T0)
+    core.on_pose(pose(T0, x=5e7), T0)  # finite, so accepted; the controller rejects it (beyond 1e7 m)
+    with caplog.at_level(logging.ERROR, logger="vehicle_io"):
+        record = core.decide(T0)
+    assert (record.reason, record.action, record.speed_multiplier, record.errors) == ("error", "SLOW", 0.5, 1)
+    assert len(caplog.records) == 1 and "ChickenInputError" in caplog.records[0].getMessage()
+    assert core.on_cmd_vel(COMMAND).linear.x == pytest.approx(0.1)
+    assert game_info(record, "map").yielding
+    core.on_pose(pose(T0), T0)  # the next period recovers, and the count stays
+    record = core.decide(T0 + SECOND // 2)
+    assert record.reason == "game" and record.errors == 1
+
+
+@given(x=st.floats(-3, 3), y=st.floats(-3, 3), vx=st.floats(-1, 1), vy=st.floats(-1, 1), seed=st.integers(0, 1000),
+       command=finite_twists)
+def test_near_games_never_speed_up(x, y, vx, vy, seed, command):
+    """Pedestrians around the vehicle's path, many of them in a game: the output is never faster than nav2."""
+    core = make_core(controller={**default_config()["controller"], "seed": seed})
+    core.on_pose(pose(T0), T0)
+    core.on_plan(plan(T0, points=((0.0, 0.0), (2.0, 0.5), (4.0, 0.0))), T0)
+    core.on_detections(detection(T0 - SECOND // 10, x - 0.1 * vx, y - 0.1 * vy), T0 - SECOND // 10)
+    core.on_detections(detection(T0, x, y), T0)
+    record = core.decide(T0)
+    assert record.speed_multiplier == (0.5 if record.action == "SLOW" else 1.0)
+    assert record.game_played or record.action == "FAST"
+    assert_not_faster(command, core.on_cmd_vel(command))

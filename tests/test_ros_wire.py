@@ -1,0 +1,139 @@
+"""Wire-level check: the CDR our Cyclone IDL types produce equals what rosbags serializes from the .msg definitions."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import fields
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+pytest.importorskip("cyclonedds")
+pytest.importorskip("rosbags")
+
+from rosbags.typesys.store import Nodetype  # noqa: E402
+
+from vehicle_io import messages as m  # noqa: E402
+from vehicle_io.schemas import typestore  # noqa: E402
+
+NUMPY_TYPES = {"bool": np.bool_, "int8": np.int8, "uint8": np.uint8, "int16": np.int16, "uint16": np.uint16, "int32": np.int32,
+               "uint32": np.uint32, "int64": np.int64, "uint64": np.uint64, "float32": np.float32, "float64": np.float64}
+
+
+def to_rosbags(message, ros_type: str):
+    """An independent rosbags message object with the values of our ``message``, built from rosbags' field definitions."""
+    store = typestore()
+    values = {}
+    for name, (kind, detail) in store.fielddefs[ros_type][1]:
+        value = getattr(message, name)
+        if kind == Nodetype.NAME:
+            values[name] = to_rosbags(value, detail)
+        elif kind == Nodetype.BASE:
+            values[name] = value
+        else:  # ARRAY or SEQUENCE
+            (item_kind, item), _ = detail
+            if item_kind == Nodetype.NAME:
+                values[name] = [to_rosbags(v, item) for v in value]
+            elif item[0] == "string":
+                values[name] = list(value)
+            else:
+                values[name] = np.array(value, dtype=NUMPY_TYPES[item[0]])
+    return store.types[ros_type](**values)
+
+
+def assert_same_wire(message) -> None:
+    ros_type = m.ros_type_name(type(message))
+    ours = message.serialize()
+    theirs = bytes(typestore().serialize_cdr(to_rosbags(message, ros_type), ros_type))
+    assert ours[:4] == b"\x00\x01\x00\x00", "little-endian plain CDR encapsulation, as ROS 2 sends"
+    assert ours == theirs
+    assert type(message).deserialize(theirs) == message
+
+
+# Values that survive float32 (ColorRGBA, UVCoordinate) unchanged, so the round trip compares equal.
+floats = st.floats(allow_nan=False, width=32)
+doubles = st.floats(allow_nan=False)
+texts = st.text(alphabet=st.characters(codec="utf-8", exclude_characters="\x00"), max_size=12)
+int32s = st.integers(-(2**31), 2**31 - 1)
+times = st.builds(m.Time, sec=int32s, nanosec=st.integers(0, 999_999_999))
+headers = st.builds(m.Header, stamp=times, frame_id=texts)
+points = st.builds(m.Point, x=doubles, y=doubles, z=doubles)
+vectors = st.builds(m.Vector3, x=doubles, y=doubles, z=doubles)
+quaternions = st.builds(m.Quaternion, x=doubles, y=doubles, z=doubles, w=doubles)
+poses = st.builds(m.Pose, position=points, orientation=quaternions)
+covariances = st.builds(m.PoseWithCovariance, pose=poses, covariance=st.lists(doubles, min_size=36, max_size=36))
+colors = st.builds(m.ColorRGBA, r=floats, g=floats, b=floats, a=floats)
+byte_lists = st.lists(st.integers(0, 255), max_size=9)
+
+twists = st.builds(m.Twist, linear=vectors, angular=vectors)
+paths = st.builds(m.Path, header=headers, poses=st.lists(st.builds(m.PoseStamped, header=headers, pose=poses), max_size=5))
+pose_stamped = st.builds(m.PoseWithCovarianceStamped, header=headers, pose=covariances)
+detections = st.builds(
+    m.Detection3DArray,
+    header=headers,
+    detections=st.lists(st.builds(
+        m.Detection3D,
+        header=headers,
+        results=st.lists(st.builds(m.ObjectHypothesisWithPose, hypothesis=st.builds(m.ObjectHypothesis, class_id=texts, score=doubles), pose=covariances), max_size=3),
+        bbox=st.builds(m.BoundingBox3D, center=poses, size=vectors),
+        id=texts,
+    ), max_size=4),
+)
+markers = st.builds(
+    m.Marker,
+    header=headers, ns=texts, id=int32s, type=st.integers(0, 11), action=st.integers(0, 3), pose=poses, scale=vectors,
+    color=colors, lifetime=st.builds(m.Duration, sec=int32s, nanosec=st.integers(0, 999_999_999)), frame_locked=st.booleans(),
+    points=st.lists(points, max_size=4), colors=st.lists(colors, max_size=4), texture_resource=texts,
+    texture=st.builds(m.CompressedImage, header=headers, format=texts, data=byte_lists),
+    uv_coordinates=st.lists(st.builds(m.UVCoordinate, u=floats, v=floats), max_size=3), text=texts, mesh_resource=texts,
+    mesh_file=st.builds(m.MeshFile, filename=texts, data=byte_lists), mesh_use_embedded_materials=st.booleans(),
+)
+game_infos = st.builds(
+    m.GameInfo, header=headers, game_played=st.booleans(), yielding=st.booleans(), player1discrete=int32s,
+    player2discrete=int32s, player1yieldprob=doubles, player2yieldprob=doubles, player1_pose=poses, player2_pose=poses,
+)
+
+
+@pytest.mark.parametrize("strategy", [twists, paths, pose_stamped, detections, markers, game_infos], ids=["Twist", "Path", "PoseWithCovarianceStamped", "Detection3DArray", "Marker", "GameInfo"])
+@given(data=st.data())
+def test_cdr_bytes_equal_rosbags(strategy, data):
+    assert_same_wire(data.draw(strategy))
+
+
+def test_typical_messages_equal_rosbags():
+    """The messages the node really sends and takes, NaN probabilities of a no-game GameInfo included."""
+    header = m.Header(m.stamp(1_700_000_000_123_456_789), "map")
+    assert_same_wire(m.Twist(m.Vector3(0.2, 0.0, 0.0), m.Vector3(0.0, 0.0, -0.3)))
+    assert_same_wire(m.Path(header, [m.PoseStamped(header, m.Pose(m.Point(x, 0.5 * x, 0.0))) for x in range(7)]))
+    assert_same_wire(m.Detection3DArray(header, [m.Detection3D(header, [m.ObjectHypothesisWithPose(m.ObjectHypothesis("person", 0.9))], m.BoundingBox3D(m.Pose(m.Point(1.0, -3.0, 0.9)), m.Vector3(0.5, 0.5, 1.8)), "17")]))
+    assert_same_wire(m.String('{"reason": "no-pedestrian"}'))
+    no_game = m.GameInfo(header, False, False, -1, -1, math.nan, math.nan)
+    ours = no_game.serialize()
+    store = typestore()
+    assert ours == bytes(store.serialize_cdr(to_rosbags(no_game, "pod2_msgs/msg/GameInfo"), "pod2_msgs/msg/GameInfo"))
+
+
+def test_type_names_are_ros2_dds_names():
+    assert m.Twist.__idl_typename__ == "geometry_msgs::msg::dds_::Twist_"
+    assert m.Header.__idl_typename__ == "std_msgs::msg::dds_::Header_"
+    assert m.Time.__idl_typename__ == "builtin_interfaces::msg::dds_::Time_"
+    assert m.Detection3DArray.__idl_typename__ == "vision_msgs::msg::dds_::Detection3DArray_"
+    assert m.Marker.__idl_typename__ == "visualization_msgs::msg::dds_::Marker_"
+    assert m.GameInfo.__idl_typename__ == "pod2_msgs::msg::dds_::GameInfo_"
+
+
+@pytest.mark.parametrize("ros_type", sorted(m.ROS_TYPES))
+def test_field_names_and_order_match_the_definitions(ros_type):
+    """Every class has exactly the fields of the standard definition, in order (field order is the wire order)."""
+    ours = [f.name for f in fields(m.ROS_TYPES[ros_type])]
+    assert ours == [name for name, _ in typestore().fielddefs[ros_type][1]]
+
+
+def test_game_info_is_the_pods_definition():
+    """GameInfo carries exactly the pod's fields (MODEL.md), from the shipped .msg file."""
+    assert [f.name for f in fields(m.GameInfo)] == [
+        "header", "game_played", "yielding", "player1discrete", "player2discrete",
+        "player1yieldprob", "player2yieldprob", "player1_pose", "player2_pose",
+    ]
