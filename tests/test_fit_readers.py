@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 from pathlib import Path
 
 import numpy as np
@@ -192,3 +193,21 @@ def test_no_conflict_rows_and_missing_poses_do_not_split_or_mislead_a_crossing(t
     columns = read_game_info_columns(path)
     assert columns["crossing"] == [0] * 10 + [1, 1]
     assert np.isnan(columns["pedestrian_x"][3]) and columns["pedestrian_x"][2] == 1.0
+
+
+def test_fits_the_decisions_of_the_sumo_openpodcar_scenario(tmp_path):
+    """The SUMO runner's real decisions.csv (libsumo, the paper's layout) goes through the fit."""
+    from chicken_traffic.cli import main
+
+    scenario = Path(__file__).resolve().parents[1] / "scenarios" / "openpodcar.toml"
+    out = tmp_path / "sumo"
+    assert main(["simulate", str(scenario), "--duration", "3600", "--seed", "0", "--out", str(out), "--quiet"]) == 0
+    with (out / "decisions.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    observations = read_observations(out / "decisions.csv")
+    assert len(observations) == len(rows)
+    assert observations.interesting.sum() == sum(r["interesting"] == "1" and int(r["pedestrian_boxes"]) >= 0 for r in rows)
+    assert set(observations.crossing) == {r["interaction_id"] for r in rows}
+    assert main(["fit", str(out / "decisions.csv"), "--out", str(tmp_path / "fit"), "--no-plots"]) == 0
+    report = json.loads((tmp_path / "fit" / "report.json").read_text())
+    assert report["filter_counts"]["recorded"] == len(rows) and report["n_observations"] > 0
