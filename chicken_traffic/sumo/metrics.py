@@ -27,7 +27,8 @@ DECISION_COLUMNS = [
 INTERACTION_COLUMNS = [
     "interaction_id", "vehicle_id", "pedestrian_id", "crossing_id", "start_time_s", "end_time_s", "vehicle_controlled",
     "decisions", "games_played", "vehicle_boxes", "pedestrian_boxes", "vehicle_yield_prob", "pedestrian_yield_prob",
-    "vehicle_action", "pedestrian_action", "vehicle_slow_steps", "pedestrian_slow_steps", "passed_first",
+    "vehicle_action", "pedestrian_action", "vehicle_slow_steps", "pedestrian_slow_steps", "vehicle_min_speed_mps",
+    "pedestrian_min_speed_mps", "passed_first",
     "min_separation_m", "near_miss", "collision_sumo", "collision_geometric", "collision",
 ]
 AGENT_COLUMNS = ["agent_id", "kind", "completed", "depart_s", "duration_s", "delay_s"]
@@ -80,6 +81,8 @@ class Interaction:
     first: dict[str, Any] = field(default_factory=dict)
     vehicle_slow_steps: int = 0
     pedestrian_slow_steps: int = 0
+    vehicle_min_speed_mps: float = math.inf
+    pedestrian_min_speed_mps: float = math.inf
     passed_first: str = "none"
     min_separation_m: float = math.inf
     near_miss: bool = False
@@ -96,6 +99,8 @@ class Interaction:
             "vehicle_yield_prob": first.get("vehicle_yield_prob", ""), "pedestrian_yield_prob": first.get("pedestrian_yield_prob", ""),
             "vehicle_action": first.get("vehicle_action", ""), "pedestrian_action": first.get("pedestrian_action", ""),
             "vehicle_slow_steps": self.vehicle_slow_steps, "pedestrian_slow_steps": self.pedestrian_slow_steps,
+            "vehicle_min_speed_mps": round(self.vehicle_min_speed_mps, 4),
+            "pedestrian_min_speed_mps": round(self.pedestrian_min_speed_mps, 4),
             "passed_first": self.passed_first, "min_separation_m": round(self.min_separation_m, 3),
             "near_miss": int(self.near_miss), "collision_sumo": int(self.collision_sumo),
             "collision_geometric": int(self.collision_geometric),

@@ -50,6 +50,6 @@ def yielding_speed(desired: np.ndarray, distance_to_crossing: np.ndarray, decel:
     """
     desired = _clean_desired(desired)
     distance = np.asarray(distance_to_crossing, dtype=float)
-    decel = float(decel) if np.isfinite(decel) and decel > 0 else 0.0
-    room = np.clip(np.where(np.isfinite(distance), distance - STOP_MARGIN_M, 0.0), 0.0, None)
+    decel = min(float(decel), 1e6) if np.isfinite(decel) and decel > 0 else 0.0
+    room = np.clip(np.where(np.isfinite(distance), distance - STOP_MARGIN_M, 0.0), 0.0, 1e9)  # clipped: no overflow
     return np.where(np.isfinite(distance) & (distance < 0), desired, np.minimum(desired, np.sqrt(2.0 * decel * room)))

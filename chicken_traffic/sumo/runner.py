@@ -270,6 +270,8 @@ class Run:
             controlled = self.vehicles[key[0]].controlled
             record = recorder.interaction(key, now, controlled)
             record.min_separation_m = min(record.min_separation_m, float(gap[i]))
+            record.vehicle_min_speed_mps = min(record.vehicle_min_speed_mps, float(pairs["vehicle_speed"][i]))
+            record.pedestrian_min_speed_mps = min(record.pedestrian_min_speed_mps, float(pairs["person_speed"][i]))
             record.near_miss |= bool(near[i])
             record.collision_geometric |= bool(gap[i] < 0)
             record.collision_sumo |= (key[0], key[1]) in self.sumo_collisions

@@ -187,8 +187,6 @@ def validate(config: dict[str, Any]) -> dict[str, Any]:
         _choice(p + "arrivals", t["arrivals"], ARRIVALS)
         t["per_hour"] = _number(p + "per_hour", t["per_hour"], 0.0, 1e6)
         _routes(p + "routes", t["routes"])
-        if t["demand"] == "routes" and t["per_hour"] > 0 and not t["routes"]:
-            raise ChickenInputError(f"scenario key {p + 'routes'!r} must list [from_edge, to_edge] pairs when demand is 'routes'")
         t["speed_mps"] = _number(p + "speed_mps", t["speed_mps"], 0.0, 100.0, low_open=True)
         t["width_m"] = _number(p + "width_m", t["width_m"], 0.0, 10.0, low_open=True)
     v = c["vehicles"]
@@ -206,4 +204,8 @@ def validate(config: dict[str, Any]) -> dict[str, Any]:
     for table, keys in (("penalties", ("vehicle_s", "pedestrian_s")), ("boxes", ("vehicle_m", "pedestrian_m"))):
         for key in keys:
             c[table][key] = _number(f"{table}.{key}", c[table][key], 0.0, 1e7, low_open=True)
+    for table in ("vehicles", "pedestrians"):
+        t = c[table]
+        if t["demand"] == "routes" and t["per_hour"] > 0 and not t["routes"]:
+            raise ChickenInputError(f"scenario key '{table}.routes' must list [from_edge, to_edge] pairs when demand is 'routes'")
     return c

@@ -1,0 +1,81 @@
+"""Scenario files load, and bad ones fail with one error naming the key and what is allowed."""
+
+from pathlib import Path
+
+import pytest
+
+from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.sumo import nets
+from chicken_traffic.sumo.conflicts import build_conflict_map
+from chicken_traffic.sumo.demand import write_routes
+from chicken_traffic.sumo.scenario import default_config, load_scenario
+
+SCENARIOS = sorted((Path(__file__).resolve().parents[1] / "scenarios").glob("*.toml"))
+
+
+def write(tmp_path, text):
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
+def test_shipped_scenarios_load_with_the_papers_penalties(path):
+    scenario = load_scenario(path)
+    assert scenario["net"] in nets.NETS
+    assert scenario["step_length_s"] == 0.5
+    assert (scenario["penalties"]["vehicle_s"], scenario["penalties"]["pedestrian_s"]) == (100.0, 3.0)
+
+
+def test_defaults_fill_what_a_file_leaves_out(tmp_path):
+    scenario = load_scenario(write(tmp_path, 'net = "grid"\n[vehicles]\ndemand = "random"\n[pedestrians]\ndemand = "random"\n'))
+    assert scenario["duration_s"] == default_config()["duration_s"]
+    assert scenario["boxes"] == default_config()["boxes"]
+
+
+@pytest.mark.parametrize("text, message", [
+    ("speed = 3\n", "unknown scenario key 'speed'; allowed: name, net"),
+    ("[vehicles]\ncolour = 'red'\n", "unknown scenario key 'vehicles.colour'; allowed: vehicles.demand"),
+    ("step_length_s = -1\n", "'step_length_s' must be a number in [0.001, 10]"),
+    ("chicken_share = 1.5\n", "'chicken_share' must be a number in [0, 1]"),
+    ("policy = 'polite'\n", "'policy' must be one of chicken, sumo-default, always-yield, never-yield"),
+    ("[pedestrians]\npolicy = 'shy'\n", "'pedestrians.policy' must be one of chicken, sumo-default, assertive"),
+    ("[vehicles]\nroutes = ['WC']\n", "'vehicles.routes' must be a list of [from_edge, to_edge] pairs"),
+    ("[penalties]\nvehicle_s = 0\n", "'penalties.vehicle_s' must be a number in (0"),
+    ("decision_period_s = 0.75\n", "whole multiple"),
+    ("seed = 1.5\n", "'seed' must be a non-negative integer"),
+    ("vehicles = 3\n", "'vehicles' must be a table"),
+    ("pass_time_s = 'soon'\n", "pass_time_s (or one of boxes, bodies)"),
+    ("duration_s = = 3\n", "not valid TOML"),
+])
+def test_bad_values_name_the_key_and_what_is_allowed(tmp_path, text, message):
+    with pytest.raises(ChickenInputError, match=None) as error:
+        load_scenario(write(tmp_path, 'net = "crosswalk"\n' + text if not text.startswith("duration_s = =") else text))
+    assert message in str(error.value)
+
+
+def test_missing_scenario_file(tmp_path):
+    with pytest.raises(ChickenInputError, match="does not exist"):
+        load_scenario(tmp_path / "nope.toml")
+
+
+def test_a_person_who_never_reaches_a_crossing_is_refused(tmp_path):
+    scenario = load_scenario(write(tmp_path, 'net = "crosswalk"\n[vehicles]\nroutes = [["WC", "CE"]]\n'
+                                             '[pedestrians]\nroutes = [["SC", "SC"]]\n'))
+    conflicts = build_conflict_map(nets.resolve_net("crosswalk"))
+    with pytest.raises(ChickenInputError, match="SC -> SC never reaches a crossing"):
+        write_routes(scenario, conflicts, tmp_path / "r.rou.xml", pedestrian_ignores_vehicles=False)
+    scenario = scenario.with_overrides(**{"pedestrians.routes": [["SC", "WC"]]})
+    with pytest.raises(ChickenInputError, match="edge 'WC' is not in the net or does not allow pedestrians"):
+        write_routes(scenario, conflicts, tmp_path / "r.rou.xml", pedestrian_ignores_vehicles=False)
+
+
+def test_demand_is_drawn_from_the_seed_alone(tmp_path):
+    scenario = load_scenario(SCENARIOS[[p.stem for p in SCENARIOS].index("crosswalk")])
+    conflicts = build_conflict_map(nets.resolve_net("crosswalk"))
+    texts = []
+    for name, ignores in (("a", False), ("b", True), ("c", False)):
+        write_routes(scenario.with_overrides(seed=0 if name != "c" else 1), conflicts, tmp_path / f"{name}.xml", ignores)
+        texts.append([line for line in (tmp_path / f"{name}.xml").read_text().splitlines() if "<vType" not in line])
+    assert texts[0] == texts[1]  # the pedestrian policy changes the walkers' type, not the traffic
+    assert texts[0] != texts[2]
