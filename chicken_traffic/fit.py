@@ -84,7 +84,6 @@ def default_config() -> dict[str, Any]:
         "u_bounds": (0.6, 1e6),  # s; below 0.5 s nobody yields at all
         "candidates": PAPER_CANDIDATES,
         "crossing_gap_s": 2.0,  # recordings: a longer silence starts a new crossing
-        "u_time": 1.0,
     }
 
 
@@ -94,7 +93,7 @@ def _settings(config: Mapping[str, Any] | None) -> dict[str, Any]:
     if unknown:
         raise ChickenInputError(f"unknown fit setting(s) {', '.join(unknown)}; allowed: {', '.join(settings)}")
     settings.update(config or {})
-    for name in ("pedestrian_box", "vehicle_box", "pedestrian_fast_speed", "vehicle_fast_speed", "crossing_gap_s", "u_time"):
+    for name in ("pedestrian_box", "vehicle_box", "pedestrian_fast_speed", "vehicle_fast_speed", "crossing_gap_s"):
         if not (isinstance(settings[name], (int, float)) and 0 < settings[name] < math.inf):
             raise ChickenInputError(f"{name} must be a number > 0, got {settings[name]!r}")
     if not (isinstance(settings["skip_first_m"], (int, float)) and 0 <= settings["skip_first_m"] < math.inf):
@@ -356,8 +355,9 @@ def filter_observations(observations: Observations, config: Mapping[str, Any] | 
 def _first_per_group(ids: np.ndarray, values: np.ndarray) -> np.ndarray:
     """The first finite value of each group (rows are in time order); NaN for none."""
     first = np.full(ids.max() + 1 if len(ids) else 0, np.nan)
-    rows = np.flatnonzero(np.isfinite(values))[::-1]
-    first[ids[rows]] = values[rows]  # later writes win: reversed, so the earliest row does
+    rows = np.flatnonzero(np.isfinite(values))
+    groups, earliest = np.unique(ids[rows], return_index=True)
+    first[groups] = values[rows[earliest]]
     return first
 
 
@@ -509,9 +509,13 @@ class BoxCounts:
         return cls(values, np.bincount(inverse, minlength=len(values)), np.bincount(inverse, weights=slow, minlength=len(values)).astype(np.int64))
 
 
-def log_likelihood(u_crash: float, counts: BoxCounts, u_time: float = 1.0) -> float:
-    """Bernoulli log-likelihood of the counted actions under the symmetric game with ``u_crash``."""
-    p = np.clip(diagonal_yield_prob(u_crash, counts.boxes, u_time=u_time), _PROBABILITY_FLOOR, 1 - _PROBABILITY_FLOOR)
+def log_likelihood(u_crash: float, counts: BoxCounts) -> float:
+    """Bernoulli log-likelihood of the counted actions under the symmetric game with ``u_crash``.
+
+    Penalties are in ticks (``u_time = 1``): scaling every utility leaves the equilibria alone,
+    so another ``u_time`` would only rescale the fitted penalty.
+    """
+    p = np.clip(diagonal_yield_prob(u_crash, counts.boxes), _PROBABILITY_FLOOR, 1 - _PROBABILITY_FLOOR)
     return float(np.sum(counts.slow * np.log(p) + (counts.total - counts.slow) * np.log1p(-p)))
 
 
@@ -594,8 +598,9 @@ def fit_u_crash(
     if boxes.min() < 2:
         raise ChickenInputError(f"states must be n >= 2 boxes (the model predicts nothing in the crash cells), got {boxes.min()}")
     counts = BoxCounts.of(boxes, slow)
-    u_time = settings["u_time"]
-    ll = lambda log_u: log_likelihood(math.exp(log_u), counts, u_time)  # noqa: E731
+
+    def ll(log_u: float) -> float:
+        return log_likelihood(math.exp(log_u), counts)
 
     low, high = (math.log(b) for b in settings["u_bounds"])
     grid = np.linspace(low, high, grid_points)
@@ -614,7 +619,7 @@ def fit_u_crash(
         log_likelihood=best_ll,
         constant_yield_prob=constant_p,
         constant_log_likelihood=constant_ll,
-        candidates={float(u): log_likelihood(float(u), counts, u_time) for u in settings["candidates"]},
+        candidates={float(u): log_likelihood(float(u), counts) for u in settings["candidates"]},
         counts=counts,
         bounds=tuple(settings["u_bounds"]),
         profile_u=np.exp(grid),
