@@ -69,6 +69,7 @@ def _normalised(record: dict[str, Any]) -> dict[str, Any]:
 
 def replay(path: str | Path, seed: int | None = None, progress: bool = False) -> ReplayReport:
     """Replay the recording at ``path`` (with ``seed`` instead of the recorded one, if given)."""
+    open(path, "rb").close()  # a missing file is an OSError now, before any progress bar
     found = Recording()
     messages = read_recording(path, found)
     core: ModulatorCore | None = None
@@ -110,7 +111,8 @@ def replay(path: str | Path, seed: int | None = None, progress: bool = False) ->
     finally:
         quiet.level = level
     if report is None:
-        raise ChickenInputError(f"{path} holds no messages of a chicken-traffic ros-bridge run")
+        why = "not an MCAP file, or cut short before its first message" if found.truncated else "an MCAP file without messages"
+        raise ChickenInputError(f"{path} holds no messages of a chicken-traffic ros-bridge run ({why})")
     # The end marker can precede the last chunk in the file, so a cut file may still hold it.
     report.complete, report.truncated = found.complete and not found.truncated, found.truncated
     return report

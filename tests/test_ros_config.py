@@ -1,0 +1,127 @@
+"""Settings, command-line errors and pedestrian tracking of the ROS 2 node."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("cyclonedds")
+
+from chicken_traffic.cli import main  # noqa: E402
+from chicken_traffic.errors import ChickenInputError  # noqa: E402
+from vehicle_io.config import default_config, load_config  # noqa: E402
+from vehicle_io.tracking import PedestrianTracker  # noqa: E402
+
+POD_YAML = Path(__file__).parent.parent / "vehicle_io" / "pod.yaml"
+SECOND = 1_000_000_000
+
+
+def test_pod_yaml_spells_out_the_defaults():
+    assert load_config(POD_YAML) == default_config()
+
+
+def test_yaml_then_overrides(tmp_path):
+    path = tmp_path / "site.yaml"
+    path.write_text("topics:\n  cmd_vel: /cmd_vel_nav\ncontroller:\n  u_crash: 3\n")
+    config = load_config(path, ["controller.seed=5", "update_period=0.25", "topics.detections=/people"])
+    assert config["topics"]["cmd_vel"] == "/cmd_vel_nav" and config["topics"]["detections"] == "/people"
+    assert config["topics"]["plan"] == "/plan", "keys not given keep their defaults"
+    assert config["controller"] == {**default_config()["controller"], "u_crash": 3, "seed": 5}
+    assert config["update_period"] == 0.25
+
+
+@pytest.mark.parametrize("override, named", [
+    ("bogus=1", "unknown setting(s) bogus"),
+    ("topics.cmd=/x", "unknown setting(s) topics.cmd"),
+    ("topics.cmd_vel=cmd_vel", "topics.cmd_vel must be an absolute ROS topic name"),
+    ("update_period=0", "update_period must be a number > 0"),
+    ("pedestrian_timeout=nan", "pedestrian_timeout must be a number > 0"),
+    ("velocity_smoothing=1.5", "velocity_smoothing must be in (0, 1]"),
+    ("map_frame=", "map_frame must be a non-empty frame id"),
+    ("controller.u_crash=-3", "u_crash must be a number > 0"),
+    ("controller.speed=1", "unknown controller setting(s) speed"),
+    ("pedestrian_classes=person", "pedestrian_classes must be a list"),
+    ("noequals", "expected KEY=VALUE"),
+])
+def test_bad_settings_name_what_is_wrong(override, named):
+    with pytest.raises(ChickenInputError, match=named.replace("(", r"\(").replace(")", r"\)")):
+        load_config(None, [override])
+
+
+def test_bad_yaml_is_one_clear_error(tmp_path):
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("topics: [unclosed\n")
+    with pytest.raises(ChickenInputError, match="not valid YAML"):
+        load_config(broken)
+    listed = tmp_path / "list.yaml"
+    listed.write_text("- a\n- b\n")
+    with pytest.raises(ChickenInputError, match="must hold a mapping"):
+        load_config(listed)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["ros-bridge", "--set", "bogus=1"], "unknown setting(s) bogus"),
+    (["ros-bridge", "--config", "/nonexistent/pod.yaml"], "No such file or directory"),
+    (["ros-bridge", "--duration", "-1"], "--duration must be > 0"),
+    (["ros-bridge", "--domain-id", "999"], "ROS domain id must be in 0..232"),
+    (["ros-bridge", "--backend", "rclpy"], "rclpy is not importable"),
+    (["replay", "/nonexistent/run.mcap"], "No such file or directory"),
+])
+def test_cli_errors_are_one_line_and_exit_2(argv, message, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_replay_rejects_files_that_are_not_ros_bridge_recordings(tmp_path, capsys):
+    text = tmp_path / "notes.mcap"
+    text.write_text("not an mcap file")
+    assert main(["replay", str(text)]) == 2
+    assert "not an MCAP file" in capsys.readouterr().err
+    from mcap.writer import Writer
+
+    foreign = tmp_path / "foreign.mcap"
+    with foreign.open("wb") as stream:
+        writer = Writer(stream)
+        writer.start()
+        channel = writer.register_channel("/chatter", "json", writer.register_schema("x", "jsonschema", b"{}"))
+        writer.add_message(channel, 1, b"{}", 1)
+        writer.finish()
+    assert main(["replay", str(foreign)]) == 2
+    assert "not a chicken-traffic ros-bridge recording" in capsys.readouterr().err
+
+
+def test_help_stays_light():
+    """`chicken-traffic --help` lists ros-bridge and replay without importing DDS, MCAP or YAML."""
+    code = ("import sys; from chicken_traffic.cli import build_parser; build_parser().format_help(); "
+            "print(sorted(m for m in ('cyclonedds', 'mcap', 'rosbags', 'yaml', 'vehicle_io.node') if m in sys.modules))")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert result.stdout.strip() == "[]", result.stderr
+
+
+def test_velocity_from_successive_positions_is_smoothed():
+    tracker = PedestrianTracker(smoothing=0.5, gate=1.0, forget_after_ns=10 * SECOND)
+    tracker.update([("3", 0.0, 0.0)], 0, 0)
+    assert tracker.tracks["3"].velocity is None, "one position gives no velocity"
+    tracker.update([("3", 0.0, 0.1)], SECOND // 10, SECOND // 10)
+    assert tracker.tracks["3"].velocity == pytest.approx((0.0, 1.0))
+    tracker.update([("3", 0.0, 0.1)], 2 * SECOND // 10, 2 * SECOND // 10)  # stood still for 0.1 s
+    assert tracker.tracks["3"].velocity == pytest.approx((0.0, 0.5))
+    tracker.update([("3", 5.0, 5.0)], SECOND // 10, 3 * SECOND // 10)  # stamped before the last: no new motion
+    assert tracker.tracks["3"].position == (0.0, 0.1)
+
+
+def test_detections_without_id_continue_the_nearest_track_within_the_gate():
+    tracker = PedestrianTracker(smoothing=1.0, gate=0.5, forget_after_ns=SECOND)
+    tracker.update([("", 0.0, 0.0), ("", 3.0, 0.0)], 0, 0)
+    tracker.update([("", 3.0, 0.2), ("", 0.1, 0.0)], SECOND // 2, SECOND // 2)
+    velocities = sorted(t.velocity for t in tracker.tracks.values())
+    assert len(tracker.tracks) == 2 and velocities == [pytest.approx((0.0, 0.4)), pytest.approx((0.2, 0.0))]
+    tracker.update([("", 9.0, 9.0)], SECOND, SECOND)  # beyond the gate of both: a new track
+    assert len(tracker.tracks) == 3
+    tracker.update([("7", 0.0, 0.0)], 3 * SECOND, 3 * SECOND)  # the others are forgotten after forget_after_ns
+    assert list(tracker.tracks) == ["7"]
+    assert list(tracker.fresh(3 * SECOND + SECOND // 2, SECOND // 4)) == []
