@@ -155,12 +155,13 @@ class Run:
         behind_v = sc["vehicles"]["length_m"] + 2 * sc["boxes"]["vehicle_m"]
         behind_p = 2 * sc["boxes"]["pedestrian_m"] + sc["vehicles"]["width_m"]
         walkers: dict[str, list[tuple[str, tuple[float, float], float, float]]] = {}
-        for person_id, r in person_results.items():
+        # sorted: the pair order (and so the random draws) must not depend on the interface's dict order
+        for person_id, r in sorted(person_results.items()):
             road = r[tc.VAR_ROAD_ID]
             for crossing in self._person_crossings(person_id, road, r[tc.VAR_NEXT_EDGE]):
                 walkers.setdefault(crossing, []).append((person_id, r[tc.VAR_POSITION], r[tc.VAR_ANGLE], road == crossing))
         rows: list[tuple] = []
-        for vehicle_id, r in vehicle_results.items():
+        for vehicle_id, r in sorted(vehicle_results.items()):
             vehicle = self.vehicles[vehicle_id]
             for conflict in self.conflicts.conflicts(r[tc.VAR_LANE_ID], vehicle.route, r[tc.VAR_ROUTE_INDEX]):
                 people = walkers.get(conflict.crossing)

@@ -1,0 +1,183 @@
+"""Real SUMO runs (libsumo): decisions drive speeds, baselines behave as they should, outputs hold."""
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+
+from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.sumo.runner import simulate
+from chicken_traffic.sumo.scenario import load_scenario
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+SUMMARY_KEYS = ["policy", "pedestrian_policy", "seed", "sim_seconds", "wall_seconds", "vehicles_completed",
+                "pedestrians_completed", "vehicle_mean_delay_s", "pedestrian_mean_delay_s", "interactions", "games_played",
+                "near_misses", "collisions"]
+DECISION_KEYS = ["time_s", "interaction_id", "vehicle_id", "pedestrian_id", "vehicle_distance_m", "pedestrian_distance_m",
+                 "vehicle_boxes", "pedestrian_boxes", "interesting", "vehicle_yield_prob", "pedestrian_yield_prob",
+                 "vehicle_action", "pedestrian_action"]
+# One car, one person per minute on the crosswalk, timed to meet at the crossing.
+TRIAL = """net = "crosswalk"
+duration_s = 40
+lookahead_s = 20
+pass_time_s = "bodies"
+[vehicles]
+routes = [["WC", "CE"]]
+per_hour = 60
+arrivals = "regular"
+speed_mps = {speed}
+start_distance_m = {start}
+[pedestrians]
+routes = [["SC", "CN"]]
+paired = true
+start_distance_m = [10.0, 10.0]
+start_delay_s = [{delay}, {delay}]
+[boxes]
+vehicle_m = {box}
+"""
+
+
+def rows(path):
+    with open(path, newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+def steps(decisions):
+    """Consecutive decision rows of the same interaction: (row, next row half a second later)."""
+    by_interaction = {}
+    for row in decisions:
+        by_interaction.setdefault(row["interaction_id"], []).append(row)
+    return [(a, b) for group in by_interaction.values() for a, b in zip(group, group[1:])
+            if abs(float(b["time_s"]) - float(a["time_s"]) - 0.5) < 1e-9]
+
+
+def trial(tmp_path, speed, start, delay, box):
+    path = tmp_path / f"trial-{speed}-{delay}.toml"
+    path.write_text(TRIAL.format(speed=speed, start=start, delay=delay, box=box))
+    return load_scenario(path)
+
+
+@pytest.fixture(scope="module")
+def pod_runs(tmp_path_factory):
+    out = tmp_path_factory.mktemp("pod")
+    scenario = load_scenario(SCENARIOS / "openpodcar.toml")
+    return {pedestrians: (simulate(scenario, "chicken", pedestrians, out / pedestrians, progress=False), out / pedestrians)
+            for pedestrians in ("assertive", "chicken")}
+
+
+def test_pod_keeps_its_speed_on_fast_and_halves_it_on_slow(pod_runs):
+    summary, out = pod_runs["assertive"]
+    transitions = steps(rows(out / "decisions.csv"))
+    seen = set()
+    for before, after in transitions:
+        expected = 0.2 if before["vehicle_action"] == "FAST" else 0.1
+        assert float(after["vehicle_speed_mps"]) == pytest.approx(expected, abs=1e-6)
+        seen.add(before["vehicle_action"])
+    assert seen == {"FAST", "SLOW"} and summary["games_played"] > 0
+
+
+def test_chicken_pedestrians_walk_at_their_drawn_speed(pod_runs):
+    _, out = pod_runs["chicken"]
+    reached = {"FAST": [], "SLOW": []}
+    for before, after in steps(rows(out / "decisions.csv")):
+        if float(before["pedestrian_speed_mps"]) > 0:  # not the step it set off
+            target = 0.4 if before["pedestrian_action"] == "FAST" else 0.2
+            assert float(after["pedestrian_speed_mps"]) <= target + 1e-6  # the command is a cap
+            reached[before["pedestrian_action"]].append(float(after["pedestrian_speed_mps"]) == pytest.approx(target))
+    # SUMO's pedestrian model still stops people in front of a vehicle's body: the cap is reached
+    # in most steps, not all
+    assert all(len(hits) > 3 and sum(hits) >= 0.8 * len(hits) for hits in reached.values())
+
+
+def test_urban_speed_follows_the_decision_within_the_cars_limits(tmp_path):
+    scenario = trial(tmp_path, 13.89, 0.0, 10.0, 6.945)
+    simulate(scenario, "chicken", "assertive", tmp_path / "out", progress=False)
+    transitions = steps(rows(tmp_path / "out" / "decisions.csv"))
+    actions = set()
+    for before, after in transitions:
+        speed, command = float(before["vehicle_speed_mps"]), float(before["vehicle_command_mps"])
+        assert command == pytest.approx(13.89 if before["vehicle_action"] == "FAST" else 13.89 / 2)
+        reachable = min(max(command, speed - 4.5 * 0.5), speed + 2.6 * 0.5)  # decel 4.5, accel 2.6 m/s^2
+        assert float(after["vehicle_speed_mps"]) == pytest.approx(reachable, abs=1e-3)
+        actions.add(before["vehicle_action"])
+    assert actions == {"FAST", "SLOW"}
+
+
+def test_sumo_default_brakes_for_the_pedestrian_where_chicken_holds_its_speed(tmp_path):
+    scenario = trial(tmp_path, 5.0, 60.0, 4.0, 2.5)
+    minimum = {}
+    for policy in ("sumo-default", "chicken"):
+        simulate(scenario, policy, "assertive", tmp_path / policy, progress=False)
+        (interaction,) = rows(tmp_path / policy / "interactions.csv")
+        minimum[policy] = float(interaction["vehicle_min_speed_mps"])
+    assert minimum["sumo-default"] < 0.3 * 5.0  # SUMO's pedestrian priority: (nearly) stops
+    assert minimum["chicken"] >= 0.5 * 5.0 - 1e-6  # the game never goes below SLOW = half the desired speed
+
+
+@pytest.fixture(scope="module")
+def crosswalk(tmp_path_factory):
+    return load_scenario(SCENARIOS / "crosswalk.toml").with_overrides(duration_s=240.0)
+
+
+def test_outputs_hold_the_contract_columns_and_summary_keys(crosswalk, tmp_path):
+    summary = simulate(crosswalk, "chicken", "chicken", tmp_path, progress=False)
+    assert set(SUMMARY_KEYS) <= set(summary) and summary["complete"] is True
+    assert json.loads((tmp_path / "summary.json").read_text()) == summary
+    decisions = rows(tmp_path / "decisions.csv")
+    assert set(DECISION_KEYS) <= set(decisions[0]) and {r["vehicle_action"] for r in decisions} <= {"FAST", "SLOW"}
+    interactions = rows(tmp_path / "interactions.csv")
+    assert len(interactions) == summary["interactions"] > 0
+    assert sum(int(r["games_played"]) > 0 for r in interactions) == summary["games_played"]
+    assert sum(int(r["near_miss"]) for r in interactions) == summary["near_misses"]
+    agents = rows(tmp_path / "agents.csv")
+    assert sum(int(a["completed"]) for a in agents if a["kind"] == "vehicle") == summary["vehicles_completed"] > 0
+    assert sum(int(a["completed"]) for a in agents if a["kind"] == "pedestrian") == summary["pedestrians_completed"] > 0
+    assert all(float(a["delay_s"]) >= 0 for a in agents)
+
+
+def test_the_same_seed_gives_the_same_run(crosswalk, tmp_path):
+    for name, seed in (("a", 0), ("b", 0), ("c", 1)):
+        simulate(crosswalk.with_overrides(seed=seed), "chicken", "chicken", tmp_path / name, progress=False)
+    text = lambda name: (tmp_path / name / "decisions.csv").read_text()
+    assert text("a") == text("b") != text("c")
+
+
+def test_traci_drives_the_same_run_as_libsumo(crosswalk, tmp_path):
+    short = crosswalk.with_overrides(duration_s=120.0)
+    summaries = {interface: simulate(short, "chicken", "chicken", tmp_path / interface, progress=False,
+                                     traci=interface == "traci") for interface in ("libsumo", "traci")}
+    assert summaries["traci"]["interface"] == "traci"
+    assert (tmp_path / "libsumo" / "decisions.csv").read_text() == (tmp_path / "traci" / "decisions.csv").read_text()
+
+
+def test_collisions_come_from_sumo_and_from_geometry(crosswalk, tmp_path):
+    summary = simulate(crosswalk, "never-yield", "assertive", tmp_path, progress=False)
+    interactions = rows(tmp_path / "interactions.csv")
+    reported = {(c.split('collider="')[1].split('"')[0], c.split('victim="')[1].split('"')[0])
+                for c in (tmp_path / "collisions.xml").read_text().split("<collision ")[1:]}
+    flagged = {(r["vehicle_id"], r["pedestrian_id"]) for r in interactions if r["collision_sumo"] == "1"}
+    assert summary["collisions_sumo"] > 0 and flagged <= reported
+    assert all(float(r["min_separation_m"]) < 0.5 for r in interactions if r["collision_sumo"] == "1")
+    assert summary["collisions"] >= max(summary["collisions_sumo"], summary["collisions_geometric"])
+
+
+def test_always_yield_freezes_as_pedestrian_demand_grows(crosswalk, tmp_path):
+    delay = {}
+    for policy in ("always-yield", "chicken"):
+        for demand in (100.0, 600.0):
+            variant = crosswalk.with_overrides(**{"pedestrians.per_hour": demand})
+            delay[policy, demand] = simulate(variant, policy, "assertive", tmp_path / f"{policy}{demand}", progress=False)["vehicle_mean_delay_s"]
+    assert delay["always-yield", 600.0] > 2 * delay["always-yield", 100.0]
+    assert delay["always-yield", 600.0] > 3 * delay["chicken", 600.0]
+
+
+def test_a_sumo_error_is_one_clear_error(tmp_path):
+    from chicken_traffic.sumo.nets import resolve_net
+
+    broken = tmp_path / "broken.net.xml"
+    text = resolve_net("crosswalk").read_text()
+    broken.write_text(text.replace('<connection from="WC" to="CE" fromLane="0"', '<connection from="WC" to="CE" tl="nosuchlight" linkIndex="0" fromLane="0"'))
+    scenario = load_scenario(SCENARIOS / "crosswalk.toml").with_overrides(net=str(broken))
+    with pytest.raises(ChickenInputError, match="SUMO could not start the scenario: Error: The tls 'nosuchlight' is not known"):
+        simulate(scenario, "chicken", "chicken", tmp_path / "out", progress=False)
