@@ -788,8 +788,14 @@ def _style(axes: Any, ylabel: str, title: str) -> None:
 def fit_observations(observations: Observations, config: Mapping[str, Any] | None = None,
                      progress: Callable[[Iterable[float]], Iterable[float]] | None = None) -> tuple[FitResult, dict[str, int]]:
     """Filter and fit: the whole of the paper's analysis on read observations."""
+    kept, counts = filter_observations(observations, config)
+    return fit_filtered(kept, counts, config, progress), counts
+
+
+def fit_filtered(kept: Observations, counts: Mapping[str, int], config: Mapping[str, Any] | None = None,
+                 progress: Callable[[Iterable[float]], Iterable[float]] | None = None) -> FitResult:
+    """Fit the observations :func:`filter_observations` kept; ``counts`` name the filters when none are left."""
     settings = _settings(config)
-    kept, counts = filter_observations(observations, settings)
     if not len(kept):
         raise ChickenInputError(f"no observations left to fit after filtering ({', '.join(f'{k}: {v}' for k, v in counts.items())})")
-    return fit_u_crash(fitted_state(kept, settings["state"]), kept.slow, settings, progress=progress), counts
+    return fit_u_crash(fitted_state(kept, settings["state"]), kept.slow, settings, progress=progress)

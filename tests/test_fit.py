@@ -4,6 +4,11 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import signal
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -20,6 +25,7 @@ from chicken_traffic.fit import (
     BoxCounts,
     filter_observations,
     fit_observations,
+    fitted_state,
     fit_report,
     fit_u_crash,
     log_likelihood,
@@ -224,8 +230,6 @@ def test_game_state_fits_at_the_state_the_controller_played(tmp_path):
     rows = crossing_rows([3.0, 2.6, 2.2, 1.8], ["FAST", "FAST", "SLOW", "SLOW"], ["1"] * 4)
     rows["vehicle_boxes"] = [9, 8, 3, 1]
     observations = observations_from_columns(rows)
-    from chicken_traffic.fit import fitted_state
-
     assert list(fitted_state(observations, "pedestrian")) == [15, 13, 11, 9]
     assert list(fitted_state(observations, "game")) == [9, 8, 3, 2]
     rows["game_boxes"] = [7, 7, 7, 7]
@@ -240,3 +244,28 @@ def test_fit_command_without_plots_writes_numbers_only(tmp_path):
     assert main(["fit", str(data), "--out", str(tmp_path / "o"), "--no-plots", "--skip-first-m", "0", "--state", "game"]) == 2
     assert main(["fit", str(data), "--out", str(tmp_path / "o"), "--no-plots", "--skip-first-m", "0"]) == 0
     assert sorted(p.name for p in (tmp_path / "o").iterdir()) == ["profile_likelihood.csv", "report.json", "yield_by_distance.csv"]
+
+
+def test_ctrl_c_during_the_fit_leaves_an_incomplete_report_with_the_filter_counts(tmp_path):
+    rng = np.random.default_rng(8)
+    data = tmp_path / "far.csv"  # states up to 2000 boxes: each penalty tried solves a large table
+    data.write_text("subject,crossing,time_s,pedestrian_boxes,pedestrian_action,interesting\n"
+                    + "".join(f"s,{i},0,{n},{'SLOW' if rng.random() < 0.3 else 'FAST'},1\n" for i, n in enumerate(rng.integers(2, 2001, 300))))
+    command = [sys.executable, "-m", "chicken_traffic.cli", "fit", str(data), "--out", str(tmp_path / "fit"), "--skip-first-m", "0"]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    os.set_blocking(process.stderr.fileno(), False)
+    err = b""
+    try:
+        deadline = time.monotonic() + 60
+        while b"likelihood grid" not in err and time.monotonic() < deadline:
+            err += process.stderr.read() or b""
+            time.sleep(0.05)
+        process.send_signal(signal.SIGINT)
+        os.set_blocking(process.stderr.fileno(), True)
+        err += process.communicate(timeout=60)[1]
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 130, err.decode()
+    report = json.loads((tmp_path / "fit" / "report.json").read_text())
+    assert report["complete"] is False and report["filter_counts"]["kept"] == 300

@@ -38,16 +38,15 @@ def run(args: argparse.Namespace) -> int:
     config = {"state": args.state, "skip_first_m": args.skip_first_m, "pedestrian_box": args.pedestrian_box,
               "vehicle_box": args.vehicle_box, "slow_below_m_s": args.slow_below, "u_bounds": tuple(args.u_bounds)}
     observations = fit.read_observations(args.data, config)
-    progress = _progress_bar()
+    kept, counts = fit.filter_observations(observations, config)
     try:
-        result, counts = fit.fit_observations(observations, config, progress=progress)
+        result = fit.fit_filtered(kept, counts, config, progress=_progress_bar())
     except KeyboardInterrupt:
         args.out.mkdir(parents=True, exist_ok=True)
-        fit.write_json(args.out / "report.json", {"complete": False, "recorded": len(observations), "data": [str(p) for p in args.data]})
-        print(f"interrupted: wrote {args.out / 'report.json'} (incomplete)", file=sys.stderr)
+        fit.write_json(args.out / "report.json", {"complete": False, "filter_counts": counts, "data": [str(p) for p in args.data]})
+        print(f"interrupted: wrote {args.out / 'report.json'} (incomplete: filter counts only)", file=sys.stderr)
         return 130
-    written = fit.write_fit_outputs(
-        result, counts, args.out, args.pedestrian_box, plots=not args.no_plots, data=[str(p) for p in args.data])
+    written = fit.write_fit_outputs(result, counts, args.out, args.pedestrian_box, plots=not args.no_plots, data=[str(p) for p in args.data])
     low, high = ("open" if result.lower_open else f"{result.ci95[0]:.3g}"), ("open" if result.upper_open else f"{result.ci95[1]:.3g}")
     verdict = f"U_crash = {result.u_crash_mle:.3g} s, 95% interval [{low}, {high}]" if result.signal else \
         f"no signal: the best penalty ({result.u_crash_mle:.3g} s) explains the actions no better than a constant yield probability"
