@@ -37,9 +37,8 @@ pedestrian's box count as the paper fits it (``state="game"``: the state the dec
 The fit is reported only when the best penalty beats it by the chi-square(1) 95% criterion,
 ``2 (LL_best - LL_constant) >= 3.84`` (both models have one free parameter), and its 95% interval
 does not span the whole search range. Otherwise ``status`` is ``"no-signal"`` and ``u_crash_best``
-is null. Penalties above about 1e4 s predict an almost constant yield probability (0.6) over the
-experiment's distances, so such behaviour is "no signal" too: the model explains no more than a
-constant does.
+is null. Penalties of about 1e5 s and more predict an almost constant yield probability (0.6)
+out to 6 m, so such behaviour is "no signal" too: the model explains no more than a constant does.
 """
 
 from __future__ import annotations
