@@ -1,0 +1,78 @@
+"""The simulate and compare commands as a person uses them: tables, plots, errors, Ctrl-C."""
+
+import csv
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from chicken_traffic.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+CLI = [sys.executable, "-m", "chicken_traffic.cli"]
+
+
+def test_the_cli_stays_light():
+    code = "import sys, chicken_traffic.cli as c; c.build_parser(); print(sorted(m for m in ('libsumo', 'traci', 'sumolib', 'matplotlib', 'tqdm') if m in sys.modules))"
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "[]"
+
+
+def test_bad_input_is_one_line_and_exit_code_2(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('net = "crosswalk"\nwarp_speed = 9\n')
+    assert main(["simulate", str(bad), "--out", str(tmp_path / "o")]) == 2
+    error = capsys.readouterr().err.strip()
+    assert error.startswith("chicken-traffic simulate: error: unknown scenario key 'warp_speed'") and "\n" not in error
+    assert main(["simulate", str(tmp_path / "missing.toml")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    missing_net = tmp_path / "net.toml"
+    missing_net.write_text('net = "nowhere.net.xml"\n[vehicles]\nroutes = [["A", "B"]]\n[pedestrians]\nroutes = [["C", "D"]]\n')
+    assert main(["compare", str(missing_net), "--out", str(tmp_path / "c")]) == 2
+    assert "net file nowhere.net.xml does not exist" in capsys.readouterr().err
+    result = subprocess.run([*CLI, "simulate", str(ROOT / "scenarios/crosswalk.toml"), "--policy", "polite"], capture_output=True, text=True)
+    assert result.returncode == 2 and "invalid choice: 'polite'" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_simulate_prints_the_summary(tmp_path, capsys):
+    assert main(["simulate", str(ROOT / "scenarios/crosswalk.toml"), "--policy", "always-yield", "--pedestrians", "assertive",
+                 "--seed", "3", "--duration", "120", "--out", str(tmp_path), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert (summary["policy"], summary["pedestrian_policy"], summary["seed"], summary["sim_seconds"]) == ("always-yield", "assertive", 3, 120.0)
+    assert f"games_played             {summary['games_played']}" in out
+
+
+def test_compare_prints_a_table_and_writes_plots(tmp_path, capsys):
+    assert main(["compare", str(ROOT / "scenarios/crosswalk.toml"), "--policies", "chicken", "always-yield",
+                 "--pedestrians", "assertive", "--pedestrian-demand", "100", "400", "--seeds", "0", "1",
+                 "--duration", "120", "--jobs", "2", "--out", str(tmp_path), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    with open(tmp_path / "comparison.csv") as handle:
+        table = list(csv.DictReader(handle))
+    assert len(table) == 4 and {row["runs"] for row in table} == {"2"}
+    assert "veh delay s" in out and "always-yield" in out
+    for stem in ("comparison", "vehicle_delay"):
+        assert (tmp_path / f"{stem}.png").stat().st_size > 10_000 and (tmp_path / f"{stem}.svg").exists()
+    assert len(list((tmp_path / "runs").glob("*/summary.json"))) == 8
+
+
+def test_ctrl_c_keeps_what_was_collected(tmp_path):
+    process = subprocess.Popen([*CLI, "simulate", str(ROOT / "scenarios/crosswalk.toml"), "--duration", "80000",
+                                "--out", str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    decisions = tmp_path / "decisions.csv"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not (decisions.exists() and decisions.stat().st_size > 20_000):
+        time.sleep(0.2)
+    process.send_signal(signal.SIGINT)
+    out, err = process.communicate(timeout=60)
+    assert process.returncode == 130 and "Traceback" not in err
+    assert "sim s" in err  # the progress bar
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["complete"] is False and 0 < summary["sim_seconds"] < 80000
+    assert "INCOMPLETE" in out
+    with open(decisions) as handle:
+        assert len(list(csv.DictReader(handle))) > 100
+    with open(tmp_path / "interactions.csv") as handle:
+        assert len(list(csv.DictReader(handle))) == summary["interactions"] > 0
