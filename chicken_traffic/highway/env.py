@@ -234,7 +234,7 @@ class CrosswalkEnv(AbstractEnv):
         pedestrians = [p for p in self.road.pedestrians if not p.crashed]
         lanes = self.road.crosswalk.lane_centres
         vehicle_distance, pedestrian_distance = conflict_distances(
-            np.array([v.position[0] for v in vehicles]), np.array([lanes[min(v.lane_index[2], len(lanes) - 1)] for v in vehicles]),
+            np.array([v.position[0] for v in vehicles]), np.array([lanes[v.lane_index[2]] for v in vehicles]),
             np.array([p.position for p in pedestrians]).reshape(-1, 2), np.array([p.walking_sign for p in pedestrians]))
         ego_index = vehicles.index(self.vehicle) if self.vehicle in vehicles else None
         self._games: Games = self.games.play(vehicle_distance, pedestrian_distance, ego_index)

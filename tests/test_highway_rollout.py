@@ -1,0 +1,44 @@
+"""examples/highway_rollout.py: the table, files and GIF, and Ctrl-C keeping what was collected."""
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from PIL import Image
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "highway_rollout.py"
+ENV = {**os.environ, "SDL_VIDEODRIVER": "dummy", "SDL_AUDIODRIVER": "dummy"}
+
+
+def test_rollout_writes_table_files_plot_and_gif(tmp_path):
+    result = subprocess.run([sys.executable, str(EXAMPLE), "--episodes", "3", "--out", str(tmp_path)], capture_output=True, text=True, timeout=300, env=ENV)
+    assert result.returncode == 0, result.stderr
+    table = [line for line in result.stdout.splitlines() if line.startswith("| ")]
+    assert [line.split("|")[1].strip() for line in table[1:]] == ["chicken", "always-yield", "never-yield"]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["complete"] and [s["episodes"] for s in summary["summary"]] == [3, 3, 3]
+    assert all(0 <= s["crash_rate"] <= 1 and s["mean_return"] < 0 for s in summary["summary"])
+    assert len((tmp_path / "episodes.csv").read_text().splitlines()) == 1 + 9
+    assert (tmp_path / "summary.png").stat().st_size > 0 and (tmp_path / "summary.svg").stat().st_size > 0
+    gif = Image.open(tmp_path / "episode.gif")
+    assert gif.n_frames > 5 and gif.size == (900, 260)
+
+
+def test_ctrl_c_writes_partial_results_marked_incomplete(tmp_path):
+    process = subprocess.Popen([sys.executable, str(EXAMPLE), "--episodes", "100000", "--out", str(tmp_path)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    seen = ""
+    deadline = time.monotonic() + 120
+    while max(map(int, re.findall(r"\| (\d+)/", seen)), default=0) < 3 and time.monotonic() < deadline:  # tqdm's count
+        seen += process.stderr.read(1)
+    process.send_signal(signal.SIGINT)
+    stdout, stderr = process.communicate(timeout=120)
+    assert process.returncode == 130, stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["complete"] is False and summary["summary"][0]["episodes"] >= 3
+    assert "INCOMPLETE" in stdout and "Traceback" not in stderr
