@@ -11,15 +11,19 @@ $(BIN)/python:
 
 # One stamp per set of extras: re-installs when pyproject.toml changes.
 $(VENV)/.installed-run: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[plot]'
+	$(BIN)/python -m pip install --quiet -e '.[plot,sumo]'
 	touch $@
 
 $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[all,dev]'
 	touch $@
 
+# The model curves, then the default study: the four vehicle policies against assertive and Chicken
+# pedestrians over a range of pedestrian demand on the crosswalk (about two minutes on 2 cores).
 run: $(VENV)/.installed-run
 	$(BIN)/chicken-traffic curve --out results/curves
+	$(BIN)/chicken-traffic compare scenarios/crosswalk.toml --pedestrians assertive chicken \
+		--pedestrian-demand 50 100 200 400 800 --seeds 0 1 --out results/study
 
 test: $(VENV)/.installed-test
 	$(BIN)/python -m pytest

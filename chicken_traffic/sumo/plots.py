@@ -24,7 +24,9 @@ def _panel(axes, rows: list[dict[str, Any]], pedestrian_policy: str, metric: str
                         if r["policy"] == policy and r["pedestrian_policy"] == pedestrian_policy)
         color, marker = STYLE.get(policy, (None, "."))
         axes.plot([p[0] for p in points], [p[1] for p in points], marker=marker, color=color, label=policy)
-    axes.grid(alpha=0.3)
+    if metric.endswith("delay_s"):
+        axes.set_yscale("log")  # always-yield's freeze is hundreds of times the others' delay
+    axes.grid(alpha=0.3, which="both")
 
 
 def plot_comparison(rows: list[dict[str, Any]], out_dir: Path, scenario: str) -> list[Path]:
@@ -46,7 +48,7 @@ def plot_comparison(rows: list[dict[str, Any]], out_dir: Path, scenario: str) ->
             if row_index == len(METRICS) - 1:
                 axes.set_xlabel("pedestrian demand (per hour per route)")
     grid[0][0].legend(fontsize="small", title="vehicles")
-    figure.suptitle(f"{scenario}: vehicle policies against pedestrian demand (means over seeds)")
+    figure.suptitle(f"{scenario}: vehicle policies against pedestrian demand (means over seeds)", y=1.01)
     written += save_figure(figure, out_dir / "comparison")
 
     figure, grid = plt.subplots(1, len(pedestrian_policies), figsize=(4.6 * len(pedestrian_policies), 3.6), squeeze=False, sharey=True)
@@ -57,6 +59,6 @@ def plot_comparison(rows: list[dict[str, Any]], out_dir: Path, scenario: str) ->
         axes.set_xlabel("pedestrian demand (per hour per route)")
     grid[0][0].set_ylabel("vehicle delay (s)")
     grid[0][0].legend(fontsize="small", title="vehicles")
-    figure.suptitle("The Freezing Robot Problem: always-yield delay grows with pedestrian demand")
+    figure.suptitle("The Freezing Robot Problem: always-yield delay grows with pedestrian demand", y=1.03)
     written += save_figure(figure, out_dir / "vehicle_delay")
     return written
