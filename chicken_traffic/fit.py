@@ -380,7 +380,11 @@ def fitted_state(observations: Observations, state: str = "pedestrian") -> np.nd
 
 def read_observations(paths: str | Path | Sequence[str | Path], config: Mapping[str, Any] | None = None) -> Observations:
     """Read one or more files: ``.csv`` or ``.parquet`` (our columns or the SUMO runner's
-    ``decisions.csv``), ``.mcap`` (``/chicken_game_info`` recordings; subject = file stem)."""
+    ``decisions.csv``), ``.mcap`` (``/chicken_game_info`` recordings; subject = file stem).
+
+    Crossings of different files are always different crossings (with several files, each
+    crossing is named ``file:crossing``); a subject may walk in several files.
+    """
     paths = [Path(paths)] if isinstance(paths, (str, Path)) else [Path(p) for p in paths]
     if not paths:
         raise ChickenInputError("no data files given")
@@ -389,6 +393,9 @@ def read_observations(paths: str | Path | Sequence[str | Path], config: Mapping[
         columns = _read_columns(path, config)
         if merged and set(columns) != set(merged):
             raise ChickenInputError(f"{path} has columns {sorted(columns)}, unlike the files before it ({sorted(merged)})")
+        crossing = next((name for name in _ALIASES["crossing"] if name in columns), None)
+        if len(paths) > 1 and crossing is not None:
+            columns[crossing] = [f"{path}:{value}" for value in columns[crossing]]
         for name, values in columns.items():
             merged.setdefault(name, []).extend(values)
     return observations_from_columns(merged, config)

@@ -211,3 +211,15 @@ def test_fits_the_decisions_of_the_sumo_openpodcar_scenario(tmp_path):
     assert main(["fit", str(out / "decisions.csv"), "--out", str(tmp_path / "fit"), "--no-plots"]) == 0
     report = json.loads((tmp_path / "fit" / "report.json").read_text())
     assert report["filter_counts"]["recorded"] == len(rows) and report["n_observations"] > 0
+
+
+def test_crossings_of_different_files_stay_apart(played, tmp_path):
+    """Two SUMO runs number their interactions and pedestrians alike; their crossings must not merge."""
+    first, second = tmp_path / "a" / "decisions.csv", tmp_path / "b" / "decisions.csv"
+    for path in (first, second):
+        path.parent.mkdir()
+        write_sumo_decisions(played, path)
+    one = fit_observations(read_observations(first))[1]
+    both = fit_observations(read_observations([first, second]))[1]
+    assert all(both[key] == 2 * one[key] for key in one)
+    assert len(set(read_observations([first, second]).crossing)) == 2 * 27 * 20
