@@ -127,8 +127,11 @@ def _crossings(cfg: Mapping[str, Any]) -> Iterator[Crossing]:
     vehicle_start = np.full(cfg["subjects"], float(cfg["vehicle_start_m"]))
     for index in range(cfg["crossings"]):
         rows, arrival = _play_crossing(cfg, rng, pedestrian, vehicle, vehicle_start, index)
-        crashed = np.abs(arrival[0] - arrival[1]) < pedestrian.config.effective_pass_time
-        won = (arrival[0] < arrival[1]) & ~crashed
+        pedestrian_at, vehicle_at = arrival
+        both_arrived = np.isfinite(pedestrian_at) & np.isfinite(vehicle_at)
+        gap = np.abs(np.where(both_arrived, pedestrian_at, 0.0) - np.where(both_arrived, vehicle_at, np.inf))
+        crashed = gap < pedestrian.config.effective_pass_time
+        won = (pedestrian_at < vehicle_at) & ~crashed
         yield Crossing(index, rows, won, crashed, vehicle_start.copy())
         low, high = cfg["vehicle_start_range_m"]
         vehicle_start = np.clip(vehicle_start + np.where(won, -1.0, 1.0) * cfg["feedback_step_m"], low, high)

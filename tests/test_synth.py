@@ -137,3 +137,9 @@ def test_ctrl_c_keeps_the_crossings_played_so_far(tmp_path):
     summary = json.loads(out.with_suffix(".summary.json").read_text())
     assert summary["complete"] is False and summary["crossings_played"] > 0
     assert len(read_observations(out)) > 0 and b"incomplete" in err
+
+
+def test_crossings_cut_by_the_time_limit_are_neither_won_nor_crashed():
+    cut = list(simulate({**SMALL, "max_time_s": 5.0}))  # nobody reaches the conflict point in 5 s
+    assert not np.any([c.pedestrian_won | c.crashed for c in cut])
+    assert max(collect_rows(cut)["time_s"]) < 5.0
