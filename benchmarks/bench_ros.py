@@ -169,7 +169,8 @@ def main() -> None:
         print(f"measuring {name} for {args.seconds:g} s at {args.rate:g} Hz ...", file=sys.stderr)
         results.append(run_variant(name, command, args.domain_id, args, with_scene))
     baseline = results[0]
-    print(f"\ncmd_vel -> modulated Twist on loopback, {args.rate:g} Hz, {args.seconds:g} s each (end to end: 2 DDS deliveries)")
+    print(f"\ncmd_vel -> modulated Twist on loopback, {args.rate:g} Hz, {args.seconds:g} s each (end to end: 2 DDS deliveries); "
+          f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     print(f"{'variant':<18} {'n':>6} {'lost':>5} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8} {'p99 vs relay':>13} {'p99 < 5 ms':>11}")
     for r in results:
         print(f"{r['name']:<18} {r['count']:>6} {r['lost']:>5} {r['p50']:>8.3f} {r['p99']:>8.3f} {r['max']:>8.2f} "

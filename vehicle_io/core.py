@@ -144,7 +144,10 @@ class ModulatorCore:
         return True
 
     def on_detections(self, message: Detection3DArray, now_ns: int) -> bool:
-        """Update the pedestrian tracks; malformed detections are dropped one by one. False when all are."""
+        """Update the pedestrian tracks; malformed detections are dropped one by one.
+
+        False when the message, or every detection in it, was dropped or is not a pedestrian.
+        """
         if not self._frame_ok("detections", message.header.frame_id):
             return False
         array_stamp = stamp_ns(message.header.stamp)

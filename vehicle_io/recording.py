@@ -11,6 +11,9 @@ are. The node's settings (the seed actually used included) are the metadata reco
 from __future__ import annotations
 
 import json
+import logging
+import queue
+import threading
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,12 +24,19 @@ from cyclonedds.idl import IdlStruct
 from vehicle_io.messages import ROS_TYPES, ros_type_name
 from vehicle_io.schemas import message_definition
 
+log = logging.getLogger("vehicle_io")
+
 CONFIG_METADATA = "chicken_traffic"
 END_METADATA = "chicken_traffic_end"
 
 
 class McapRecorder:
-    """Writes messages to an MCAP file; ``close(complete)`` finishes it (its index and summary)."""
+    """Writes messages to an MCAP file; ``close(complete)`` finishes it (its index and summary).
+
+    :meth:`write` only serializes and queues: a writer thread does the file work (chunk
+    compression takes milliseconds), so recording does not delay the next cmd_vel. The queue
+    keeps the order of the calls.
+    """
 
     def __init__(self, path: str | Path, config: dict[str, Any]) -> None:
         from mcap.writer import Writer
@@ -40,6 +50,21 @@ class McapRecorder:
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self.count = 0
+        self.lost = 0
+        self._queue: queue.SimpleQueue[tuple[str, type[IdlStruct], bytes, int] | None] = queue.SimpleQueue()
+        self._thread = threading.Thread(target=self._drain, name="mcap-recorder", daemon=True)
+        self._thread.start()
+
+    def _drain(self) -> None:
+        while (item := self._queue.get()) is not None:
+            topic, message_type, data, log_time_ns = item
+            try:
+                self._writer.add_message(self._channel(topic, message_type), log_time_ns, data, publish_time=log_time_ns, sequence=self.count + 1)
+                self.count += 1
+            except Exception as exc:  # noqa: BLE001 -- a full disk must not stop the thread: the queue would grow
+                self.lost += 1
+                if self.lost == 1:
+                    log.error("recording to %s failed, messages are being lost: %s: %s", self.path, type(exc).__name__, exc)
 
     def _channel(self, topic: str, message_type: type[IdlStruct]) -> int:
         if topic not in self._channels:
@@ -51,13 +76,13 @@ class McapRecorder:
 
     def write(self, topic: str, message: IdlStruct, log_time_ns: int) -> None:
         """Append ``message`` on ``topic`` (its ROS 2 name) at ``log_time_ns``."""
-        channel = self._channel(topic, type(message))
-        self.count += 1
-        self._writer.add_message(channel, log_time_ns, message.serialize(), publish_time=log_time_ns, sequence=self.count)
+        self._queue.put((topic, type(message), message.serialize(), log_time_ns))
 
     def close(self, complete: bool, reason: str = "") -> None:
-        """Write the end marker and the summary; ``complete`` False marks an interrupted run."""
-        self._writer.add_metadata(END_METADATA, {"complete": str(complete).lower(), "reason": reason, "messages": str(self.count)})
+        """Write what is queued, the end marker and the summary; ``complete`` False marks an interrupted run."""
+        self._queue.put(None)
+        self._thread.join()
+        self._writer.add_metadata(END_METADATA, {"complete": str(complete and not self.lost).lower(), "reason": reason, "messages": str(self.count), "lost": str(self.lost)})
         self._writer.finish()
         self._file.close()
 
