@@ -91,7 +91,7 @@ def check_config(config: dict) -> None:
     require(is_count("ego_lane") and config["ego_lane"] < config["lanes_count"], "ego_lane", f"an integer in [0, {config['lanes_count'] - 1}]")
     for name in ("pedestrians_count", "vehicles_count"):
         require(is_count(name), name, "an integer >= 0")
-    for name in ("road_length", "crosswalk_width", "vehicles_density", "duration", "policy_frequency", "simulation_frequency"):
+    for name in ("vehicle_fast_speed", "pedestrian_fast_speed", "road_length", "crosswalk_width", "vehicles_density", "duration", "policy_frequency", "simulation_frequency"):
         require(is_number(name) and config[name] > 0, name, "a number > 0")
     for name in ("pedestrian_rate", "pedestrian_arrival_spread"):
         require(is_number(name) and config[name] >= 0, name, "a number >= 0")
@@ -162,7 +162,7 @@ class CrosswalkEnv(AbstractEnv):
         cfg = self.config
         network, crosswalk = crosswalk_network(cfg["lanes_count"], cfg["road_length"], cfg["vehicle_fast_speed"], cfg["crosswalk_x"], cfg["crosswalk_width"])
         self.road = CrosswalkRoad(network, crosswalk, np_random=self.np_random, record_history=cfg["show_trajectories"])
-        self.games = CrosswalkGames(seed=int(self.np_random.integers(2**62)), **controller_settings(cfg))
+        self.chicken = CrosswalkGames(seed=int(self.np_random.integers(2**62)), **controller_settings(cfg))
         self._step_rewards = {"time": 0.0, "crash": 0.0}
         self._create_ego()
         self._create_traffic()
@@ -193,8 +193,8 @@ class CrosswalkEnv(AbstractEnv):
         for _ in range(cfg["vehicles_count"]):
             for _attempt in range(20):
                 lane, x = int(rng.integers(cfg["lanes_count"])), rng.uniform(max(0.0, cfg["crosswalk_x"] - 160.0), cfg["crosswalk_x"] - 10.0)
-                behind_ego = lane != cfg["ego_lane"] or x < self.ego_start_x
-                if behind_ego and all(lane != other or abs(x - other_x) >= spacing for other, other_x in placed):
+                clear_of_ego = lane != cfg["ego_lane"] or x < self.ego_start_x
+                if clear_of_ego and all(lane != other or abs(x - other_x) >= spacing for other, other_x in placed):
                     placed.append((lane, x))
                     self.road.vehicles.append(vehicle_class.make_on_lane(self.road, (*ROAD_NODES, lane), x, speed=speed))
                     break
@@ -237,20 +237,20 @@ class CrosswalkEnv(AbstractEnv):
             np.array([v.position[0] for v in vehicles]), np.array([lanes[v.lane_index[2]] for v in vehicles]),
             np.array([p.position for p in pedestrians]).reshape(-1, 2), np.array([p.walking_sign for p in pedestrians]))
         ego_index = vehicles.index(self.vehicle) if self.vehicle in vehicles else None
-        self._games: Games = self.games.play(vehicle_distance, pedestrian_distance, ego_index)
+        self._decisions: Games = self.chicken.play(vehicle_distance, pedestrian_distance, ego_index)
         self._players = (vehicles, pedestrians)
 
     def _apply_games(self) -> None:
         vehicles, pedestrians = self._players
-        for vehicle, multiplier in zip(vehicles, self._games.vehicle_multipliers, strict=True):
+        for vehicle, multiplier in zip(vehicles, self._decisions.vehicle_multipliers, strict=True):
             if isinstance(vehicle, ChickenIDMVehicle):
                 vehicle.speed_multiplier = multiplier
-        for pedestrian, multiplier in zip(pedestrians, self._games.pedestrian_multipliers, strict=True):
+        for pedestrian, multiplier in zip(pedestrians, self._decisions.pedestrian_multipliers, strict=True):
             pedestrian.speed_multiplier = multiplier
 
     def game_state(self) -> np.ndarray:
         """The ego's game-state vector (:data:`~chicken_traffic.highway.games.GAME_FEATURES`)."""
-        return game_state(self._games.ego, self.config["max_boxes"])
+        return game_state(self._decisions.ego, self.config["max_boxes"])
 
     # --- stepping, reward, end ---------------------------------------------------------------
 
@@ -286,7 +286,7 @@ class CrosswalkEnv(AbstractEnv):
         info.update({
             "passed": self.has_passed(),
             "delay": float(self.time - travelled / self.config["vehicle_fast_speed"]),  # [s] lost against FAST all the way
-            "game": None if self._games.ego is None else self._games.ego.to_dict(),
+            "game": None if self._decisions.ego is None else self._decisions.ego.to_dict(),
             "pedestrians": len(self.road.pedestrians),
             "pedestrian_crashes": sum(p.crashed for p in self.road.pedestrians),
         })
