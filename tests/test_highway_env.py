@@ -2,8 +2,8 @@
 
 import os
 
-os.environ.setdefault("SDL_VIDEODRIVER", "dummy")  # before pygame is imported
-os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+os.environ["SDL_VIDEODRIVER"] = "dummy"  # before pygame is imported
+os.environ["SDL_AUDIODRIVER"] = "dummy"
 
 import math
 import subprocess
@@ -67,6 +67,7 @@ def test_import_does_not_load_highway_env_and_stays_numpy_only_without_gymnasium
     assert out.strip() == "[]"
 
 
+@pytest.mark.filterwarnings("ignore:.*Box observation space m..imum value is:UserWarning")  # highway-env's unbounded kinematics Box
 def test_passes_gymnasium_env_checker():
     check_env(make().unwrapped, skip_render_check=True)
     check_env(make(render_mode="rgb_array").unwrapped, skip_render_check=False)
