@@ -44,6 +44,8 @@ class ConflictMap:
     internal: dict[str, list[Conflict]] = field(default_factory=dict)
     exit: dict[tuple[str, str], list[Conflict]] = field(default_factory=dict)
     crossing_ids: list[str] = field(default_factory=list)
+    reach: dict[str, tuple[float, float, float]] = field(default_factory=dict)
+    """crossing -> (x, y, r): its middle and half its length; every conflict point lies within r of it."""
     net: object = None
     """The sumolib net (read with internal edges and pedestrian connections)."""
     _between: dict[tuple[str, str], tuple[str, ...]] = field(default_factory=dict)
@@ -122,12 +124,15 @@ def build_conflict_map(net_path: Path) -> ConflictMap:
     except Exception as exc:  # sumolib raises whatever its SAX handler met
         raise ChickenInputError(f"net file {net_path} could not be read by sumolib: {exc}") from None
     by_node: dict[str, list[tuple[str, np.ndarray, float]]] = {}
+    reach: dict[str, tuple[float, float, float]] = {}
     for crossing_id in crossing_edges:
         edge = net.getEdge(crossing_id)
         lane = edge.getLanes()[0]
         shape = np.asarray(lane.getShape(), dtype=float)
         by_node.setdefault(edge.getFromNode().getID(), []).append((crossing_id, shape, lane.getWidth() / 2))
-    table = ConflictMap(crossing_ids=sorted(crossing_edges), net=net)
+        middle = (shape[0] + shape[-1]) / 2
+        reach[crossing_id] = (float(middle[0]), float(middle[1]), float(np.max(np.hypot(*(shape - middle).T))))
+    table = ConflictMap(crossing_ids=sorted(crossing_edges), net=net, reach=reach)
     for edge in net.getEdges(withInternal=False):
         node_crossings = by_node.get(edge.getToNode().getID())
         if not node_crossings or not edge.allows("passenger"):

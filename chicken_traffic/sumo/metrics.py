@@ -116,9 +116,9 @@ class Recorder:
         self.out_dir = out_dir
         self._decisions_file = (out_dir / "decisions.csv").open("w", newline="")
         self._interactions_file = (out_dir / "interactions.csv").open("w", newline="")
-        self.decisions = csv.DictWriter(self._decisions_file, DECISION_COLUMNS)
+        self.decisions = csv.writer(self._decisions_file)  # rows in DECISION_COLUMNS order
         self.interactions = csv.DictWriter(self._interactions_file, INTERACTION_COLUMNS)
-        self.decisions.writeheader()
+        self.decisions.writerow(DECISION_COLUMNS)
         self.interactions.writeheader()
         self.open: dict[tuple[str, str, str], Interaction] = {}
         self.finished = {"interactions": 0, "games_played": 0, "near_misses": 0, "collisions": 0,

@@ -14,6 +14,7 @@ Each decision step (every ``decision_period_s``):
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,14 +37,15 @@ SHOWN_SLOW_FRACTION = 0.75
 class _Vehicle:
     route: tuple[str, ...]
     controlled: bool
-    commanded: bool = False
 
 
 @dataclass
 class _Person:
     edges: tuple[str, ...]
     index: int = 0
-    command: float | None = None
+    where: tuple[str, str] = ("", "")
+    """(road, next edge) of the last lookup, and its answer: people stay on an edge for many steps."""
+    crossings: tuple[str, ...] = ()
 
 
 def controllers(scenario: Scenario) -> tuple[ChickenController, ChickenController]:
@@ -93,7 +95,12 @@ class Run:
         self.persons: dict[str, _Person] = {}
         self.controlled_ids: set[str] = set()
         self.sumo_collisions: set[tuple[str, str]] = set()
-        self.vehicle_collisions = 0
+        self.vehicle_collisions: set[tuple[str, str]] = set()
+        self.departed = {"vehicles": 0, "pedestrians": 0}
+        self._commanded: set[str] = set()
+        """Vehicles whose speed the policy sets (SUMO's own driving is switched off for them)."""
+        self._slowed: dict[str, float] = {}
+        """Chicken pedestrians walking below FAST, and at what speed."""
         self._present_vehicles: Any = {}
         self._present_persons: Any = {}
 
@@ -112,7 +119,8 @@ class Run:
         import traci.constants as tc
 
         self.tc = tc
-        sim.simulation.subscribe([tc.VAR_DEPARTED_VEHICLES_IDS, tc.VAR_DEPARTED_PERSONS_IDS])
+        sim.simulation.subscribe([tc.VAR_DEPARTED_VEHICLES_IDS, tc.VAR_DEPARTED_PERSONS_IDS,
+                                  tc.VAR_ARRIVED_VEHICLES_IDS, tc.VAR_ARRIVED_PERSONS_IDS])
         return sim
 
     def _sumo_error(self, exc: Exception) -> str:
@@ -123,29 +131,42 @@ class Run:
         return (errors or lines or [str(exc)])[-1]
 
     def _on_departures(self, sim: Any, results: dict[int, Any]) -> None:
+        """Subscribe to new agents (and read their routes once); forget arrived ones."""
         tc = self.tc
+        for vehicle_id in results.get(tc.VAR_ARRIVED_VEHICLES_IDS, ()):
+            self.vehicles.pop(vehicle_id, None)
+            self._commanded.discard(vehicle_id)
+        for person_id in results.get(tc.VAR_ARRIVED_PERSONS_IDS, ()):
+            self.persons.pop(person_id, None)
+            self._slowed.pop(person_id, None)
         for vehicle_id in results.get(tc.VAR_DEPARTED_VEHICLES_IDS, ()):
             sim.vehicle.subscribe(vehicle_id, [tc.VAR_LANE_ID, tc.VAR_LANEPOSITION, tc.VAR_ROUTE_INDEX, tc.VAR_SPEED,
                                                tc.VAR_POSITION, tc.VAR_ANGLE, tc.VAR_ALLOWED_SPEED])
+            self.departed["vehicles"] += 1
             self.vehicles[vehicle_id] = _Vehicle(tuple(sim.vehicle.getRoute(vehicle_id)), vehicle_id in self.controlled_ids)
         for person_id in results.get(tc.VAR_DEPARTED_PERSONS_IDS, ()):
             sim.person.subscribe(person_id, [tc.VAR_ROAD_ID, tc.VAR_POSITION, tc.VAR_SPEED, tc.VAR_ANGLE, tc.VAR_NEXT_EDGE])
+            self.departed["pedestrians"] += 1
             self.persons[person_id] = _Person(tuple(sim.person.getEdges(person_id)))
 
     # -- pairing ----------------------------------------------------------------------------
     def _person_crossings(self, person_id: str, road: str, next_edge: str) -> tuple[str, ...]:
         """The crossing(s) a person is on or heading for next."""
-        if road in self.crossings:
-            return (road,)
-        if road.startswith(":"):
-            return (next_edge,) if next_edge in self.crossings else ()
         person = self.persons[person_id]
-        edges = person.edges
-        if person.index < len(edges) and edges[person.index] != road and road in edges[person.index:]:
-            person.index = edges.index(road, person.index)
-        if person.index + 1 < len(edges):
-            return self.conflicts.crossings_between(edges[person.index], edges[person.index + 1])
-        return ()
+        if person.where == (road, next_edge):
+            return person.crossings
+        person.where = (road, next_edge)
+        if road in self.crossings:
+            person.crossings = (road,)
+        elif road.startswith(":"):
+            person.crossings = (next_edge,) if next_edge in self.crossings else ()
+        else:
+            edges = person.edges
+            if person.index < len(edges) and edges[person.index] != road and road in edges[person.index:]:
+                person.index = edges.index(road, person.index)
+            has_next = person.index + 1 < len(edges)
+            person.crossings = self.conflicts.crossings_between(edges[person.index], edges[person.index + 1]) if has_next else ()
+        return person.crossings
 
     def _pairs(self, vehicle_results: dict, person_results: dict) -> dict[str, np.ndarray]:
         """Every tracked (vehicle, pedestrian, crossing) pair with signed distances to its conflict."""
@@ -154,30 +175,38 @@ class Run:
         lookahead_p = sc["lookahead_s"] * sc["pedestrians"]["speed_mps"]
         behind_v = sc["vehicles"]["length_m"] + 2 * sc["boxes"]["vehicle_m"]
         behind_p = 2 * sc["boxes"]["pedestrian_m"] + sc["vehicles"]["width_m"]
-        walkers: dict[str, list[tuple[str, tuple[float, float], float, float]]] = {}
+        road_id, position, angle_id, speed_id, next_id = tc.VAR_ROAD_ID, tc.VAR_POSITION, tc.VAR_ANGLE, tc.VAR_SPEED, tc.VAR_NEXT_EDGE
+        walkers: dict[str, list[tuple]] = {}
+        reach = self.conflicts.reach
         # sorted: the pair order (and so the random draws) must not depend on the interface's dict order
         for person_id, r in sorted(person_results.items()):
-            road = r[tc.VAR_ROAD_ID]
-            for crossing in self._person_crossings(person_id, road, r[tc.VAR_NEXT_EDGE]):
-                walkers.setdefault(crossing, []).append((person_id, r[tc.VAR_POSITION], r[tc.VAR_ANGLE], road == crossing))
+            road = r[road_id]
+            x, y = r[position]
+            for crossing in self._person_crossings(person_id, road, r[next_id]):
+                cx, cy, half_length = reach[crossing]
+                if math.hypot(x - cx, y - cy) > lookahead_p + half_length:
+                    continue  # too far from every conflict point on this crossing
+                heading = math.radians(r[angle_id])
+                walkers.setdefault(crossing, []).append((person_id, r[position], math.sin(heading), math.cos(heading),
+                                                         road == crossing, r[speed_id]))
         rows: list[tuple] = []
+        fast = sc["vehicles"]["speed_mps"]
+        lane_id, lane_position, route_index, allowed = tc.VAR_LANE_ID, tc.VAR_LANEPOSITION, tc.VAR_ROUTE_INDEX, tc.VAR_ALLOWED_SPEED
         for vehicle_id, r in sorted(vehicle_results.items()):
-            vehicle = self.vehicles[vehicle_id]
-            for conflict in self.conflicts.conflicts(r[tc.VAR_LANE_ID], vehicle.route, r[tc.VAR_ROUTE_INDEX]):
+            for conflict in self.conflicts.conflicts(r[lane_id], self.vehicles[vehicle_id].route, r[route_index]):
                 people = walkers.get(conflict.crossing)
-                distance = conflict.offset - r[tc.VAR_LANEPOSITION]
+                distance = conflict.offset - r[lane_position]
                 if not people or not -behind_v <= distance <= lookahead_v:
                     continue
-                for person_id, xy, angle, on_crossing in people:
-                    dx, dy = conflict.point[0] - xy[0], conflict.point[1] - xy[1]
-                    gap = float(np.hypot(dx, dy))
-                    heading = np.radians(angle)
-                    if on_crossing and dx * np.sin(heading) + dy * np.cos(heading) < 0:
+                cx, cy = conflict.point
+                for person_id, xy, sin_heading, cos_heading, on_crossing, person_speed in people:
+                    dx, dy = cx - xy[0], cy - xy[1]
+                    gap = math.hypot(dx, dy)
+                    if on_crossing and dx * sin_heading + dy * cos_heading < 0:
                         gap = -gap  # walking away from the conflict point: past it
                     if -behind_p <= gap <= lookahead_p:
                         rows.append((vehicle_id, person_id, conflict.crossing, distance, gap, conflict.half_width,
-                                     r[tc.VAR_SPEED], min(r[tc.VAR_ALLOWED_SPEED], sc["vehicles"]["speed_mps"]),
-                                     r[tc.VAR_POSITION], r[tc.VAR_ANGLE], xy, person_results[person_id][tc.VAR_SPEED]))
+                                     r[speed_id], min(r[allowed], fast), r[position], r[angle_id], xy, person_speed))
         if not rows:
             return {}
         columns = list(zip(*rows))
@@ -205,16 +234,15 @@ class Run:
             per_vehicle[vehicle_id] = min(speed, per_vehicle.get(vehicle_id, np.inf))
         mode = policies.SPEED_MODE_SUMO if self.policy == "always-yield" else policies.SPEED_MODE_NO_YIELD
         for vehicle_id, speed in per_vehicle.items():
-            if not self.vehicles[vehicle_id].commanded:
+            if vehicle_id not in self._commanded:
                 sim.vehicle.setSpeedMode(vehicle_id, mode)
-                self.vehicles[vehicle_id].commanded = True
+                self._commanded.add(vehicle_id)
             sim.vehicle.setSpeed(vehicle_id, float(speed))
-        for vehicle_id, vehicle in self.vehicles.items():
-            if vehicle.commanded and vehicle_id not in per_vehicle:  # no conflict ahead: SUMO drives again
-                vehicle.commanded = False
-                if vehicle_id in self._present_vehicles:
-                    sim.vehicle.setSpeed(vehicle_id, -1)
-                    sim.vehicle.setSpeedMode(vehicle_id, policies.SPEED_MODE_SUMO)
+        for vehicle_id in [v for v in self._commanded if v not in per_vehicle]:  # no conflict ahead: SUMO drives again
+            self._commanded.discard(vehicle_id)
+            if vehicle_id in self._present_vehicles:
+                sim.vehicle.setSpeed(vehicle_id, -1)
+                sim.vehicle.setSpeedMode(vehicle_id, policies.SPEED_MODE_SUMO)
         return command
 
     def _pedestrian_commands(self, sim: Any, pairs: dict[str, np.ndarray], live: np.ndarray, decision) -> np.ndarray:
@@ -227,11 +255,14 @@ class Run:
         for person_id, value in zip(pairs["person"][live], command[live]):
             if np.isfinite(value):
                 per_person[person_id] = min(value, per_person.get(person_id, np.inf))
-        for person_id, person in self.persons.items():
-            wanted = per_person.get(person_id, speed if person.command is not None else None)
-            if wanted is not None and wanted != person.command and person_id in self._present_persons:
+        for person_id in [*per_person, *(p for p in self._slowed if p not in per_person)]:
+            wanted = per_person.get(person_id, speed)  # back to FAST once out of every game
+            if wanted != self._slowed.get(person_id, speed) and person_id in self._present_persons:
                 sim.person.setSpeed(person_id, float(wanted))
-                person.command = None if person_id not in per_person else wanted
+            if wanted < speed:
+                self._slowed[person_id] = wanted
+            else:
+                self._slowed.pop(person_id, None)
         return command
 
     # -- one decision step ------------------------------------------------------------------
@@ -263,49 +294,49 @@ class Run:
                                  sc["vehicles"]["length_m"], sc["vehicles"]["width_m"], sc["pedestrians"]["width_m"] / 2)
         shown_vehicle = np.where(pairs["vehicle_speed"] < SHOWN_SLOW_FRACTION * pairs["vehicle_desired"], SLOW, FAST)
         shown_person = np.where(pairs["person_speed"] < SHOWN_SLOW_FRACTION * sc["pedestrians"]["speed_mps"], SLOW, FAST)
+        controlled = np.array([self.vehicles[v].controlled for v in pairs["vehicle"]], dtype=bool)
+        vehicle_action = np.where(controlled & (self.policy == "chicken"), vd.action, shown_vehicle).tolist()
+        pedestrian_action = (pd.action if self.pedestrian_policy == "chicken" else shown_person).tolist()
+        vehicle_policy = np.where(controlled, self.policy, "sumo-default").tolist()
+        # plain Python values: per-element numpy access is the slow part of a step with 1,000s of agents
+        dv_list, dp_list, gap_list, near_list = dv.tolist(), dp.tolist(), gap.tolist(), near.tolist()
+        live_list, interesting = live.tolist(), vd.interesting.tolist()
+        vehicle_speed, person_speed = pairs["vehicle_speed"].tolist(), pairs["person_speed"].tolist()
+        numbers = [vd.vehicle_boxes.tolist(), vd.pedestrian_boxes.tolist(), vd.game_boxes.tolist(), vd.reason.tolist(),
+                   _texts(vd.vehicle_yield_prob), _texts(vd.pedestrian_yield_prob), _texts(vehicle_command), _texts(pedestrian_command)]
+        time_text = f"{now:g}"
         seen = set()
-        for i, key in enumerate(zip(pairs["vehicle"], pairs["person"], pairs["crossing"])):
-            if key not in recorder.open and not live[i]:
+        for i, key in enumerate(zip(pairs["vehicle"].tolist(), pairs["person"].tolist(), pairs["crossing"].tolist())):
+            if key not in recorder.open and not live_list[i]:
                 continue  # first met already past the conflict: not an interaction
             seen.add(key)
-            controlled = self.vehicles[key[0]].controlled
-            record = recorder.interaction(key, now, controlled)
-            record.min_separation_m = min(record.min_separation_m, float(gap[i]))
-            record.vehicle_min_speed_mps = min(record.vehicle_min_speed_mps, float(pairs["vehicle_speed"][i]))
-            record.pedestrian_min_speed_mps = min(record.pedestrian_min_speed_mps, float(pairs["person_speed"][i]))
-            record.near_miss |= bool(near[i])
-            record.collision_geometric |= bool(gap[i] < 0)
-            record.collision_sumo |= (key[0], key[1]) in self.sumo_collisions
-            if record.passed_first == "none" and (dv[i] <= 0 or dp[i] <= 0):
-                record.passed_first = "tie" if dv[i] <= 0 and dp[i] <= 0 else ("vehicle" if dv[i] <= 0 else "pedestrian")
-            if not live[i]:
+            record = recorder.interaction(key, now, bool(controlled[i]))
+            record.min_separation_m = min(record.min_separation_m, gap_list[i])
+            record.vehicle_min_speed_mps = min(record.vehicle_min_speed_mps, vehicle_speed[i])
+            record.pedestrian_min_speed_mps = min(record.pedestrian_min_speed_mps, person_speed[i])
+            record.near_miss |= near_list[i]
+            record.collision_geometric |= gap_list[i] < 0
+            record.collision_sumo |= key[:2] in self.sumo_collisions
+            if record.passed_first == "none" and (dv_list[i] <= 0 or dp_list[i] <= 0):
+                record.passed_first = "tie" if dv_list[i] <= 0 and dp_list[i] <= 0 else ("vehicle" if dv_list[i] <= 0 else "pedestrian")
+            if not live_list[i]:
                 continue
-            vehicle_chicken = controlled and self.policy == "chicken"
-            vehicle_action = str(vd.action[i]) if vehicle_chicken else str(shown_vehicle[i])
-            pedestrian_action = str(pd.action[i]) if self.pedestrian_policy == "chicken" else str(shown_person[i])
-            interesting = bool(vd.interesting[i])
-            row = {
-                "time_s": round(now, 3), "interaction_id": record.interaction_id, "vehicle_id": key[0], "pedestrian_id": key[1],
-                "crossing_id": key[2], "vehicle_policy": self.policy if controlled else "sumo-default",
-                "pedestrian_policy": self.pedestrian_policy, "vehicle_distance_m": round(float(dv[i]), 3),
-                "pedestrian_distance_m": round(float(dp[i]), 3), "vehicle_boxes": int(vd.vehicle_boxes[i]),
-                "pedestrian_boxes": int(vd.pedestrian_boxes[i]), "game_boxes": int(vd.game_boxes[i]),
-                "interesting": int(interesting), "reason": str(vd.reason[i]),
-                "vehicle_yield_prob": _round(vd.vehicle_yield_prob[i]), "pedestrian_yield_prob": _round(vd.pedestrian_yield_prob[i]),
-                "vehicle_action": vehicle_action, "pedestrian_action": pedestrian_action,
-                "vehicle_speed_mps": round(float(pairs["vehicle_speed"][i]), 4), "vehicle_command_mps": _round(vehicle_command[i]),
-                "pedestrian_speed_mps": round(float(pairs["person_speed"][i]), 4), "pedestrian_command_mps": _round(pedestrian_command[i]),
-            }
-            recorder.decisions.writerow(row)
+            vehicle_boxes, pedestrian_boxes, game_boxes, reason, v_prob, p_prob, v_command, p_command = (c[i] for c in numbers)
+            recorder.decisions.writerow([
+                time_text, record.interaction_id, *key, vehicle_policy[i], self.pedestrian_policy, f"{dv_list[i]:.3f}",
+                f"{dp_list[i]:.3f}", vehicle_boxes, pedestrian_boxes, game_boxes, int(interesting[i]), reason, v_prob, p_prob,
+                vehicle_action[i], pedestrian_action[i], f"{vehicle_speed[i]:.4f}", v_command, f"{person_speed[i]:.4f}", p_command,
+            ])
             record.decisions += 1
-            record.vehicle_slow_steps += vehicle_action == SLOW
-            record.pedestrian_slow_steps += pedestrian_action == SLOW
-            if interesting:
+            record.vehicle_slow_steps += vehicle_action[i] == SLOW
+            record.pedestrian_slow_steps += pedestrian_action[i] == SLOW
+            if interesting[i]:
                 record.games_played += 1
                 recorder.games_played += record.games_played == 1
-            if interesting and record.games_played == 1 or not record.first:
-                record.first = {k: row[k] for k in ("vehicle_boxes", "pedestrian_boxes", "vehicle_yield_prob",
-                                                    "pedestrian_yield_prob", "vehicle_action", "pedestrian_action")}
+            if interesting[i] and record.games_played == 1 or not record.first:
+                record.first = {"vehicle_boxes": vehicle_boxes, "pedestrian_boxes": pedestrian_boxes, "vehicle_yield_prob": v_prob,
+                                "pedestrian_yield_prob": p_prob, "vehicle_action": vehicle_action[i],
+                                "pedestrian_action": pedestrian_action[i]}
         self._close_missing(seen, now, recorder)
 
     def _close_missing(self, seen: set, now: float, recorder: metrics.Recorder) -> None:
@@ -333,7 +364,7 @@ class Run:
                     if collision.type in ("crossing", "walkingarea", "sharedLane") or collision.victim in self.persons:
                         self.sumo_collisions.add((collision.collider, collision.victim))
                     else:
-                        self.vehicle_collisions += 1
+                        self.vehicle_collisions.add((collision.collider, collision.victim))
                 if step % every == 0:
                     self._decide(sim, step * sc["step_length_s"], recorder)
                 if step % max(1, round(1.0 / sc["step_length_s"])) == 0 and self.progress:
@@ -366,13 +397,13 @@ class Run:
             "vehicles_per_hour": self.scenario["vehicles"]["per_hour"],
             "pedestrians_per_hour": self.scenario["pedestrians"]["per_hour"],
             "sim_seconds": round(sim_seconds, 3), "wall_seconds": round(wall, 3),
-            "complete": complete, "vehicles_departed": len(self.vehicles), "pedestrians_departed": len(self.persons),
+            "complete": complete, "vehicles_departed": self.departed["vehicles"], "pedestrians_departed": self.departed["pedestrians"],
             **delays,
             "interactions": recorder.finished["interactions"], "games_played": recorder.finished["games_played"],
             "near_misses": recorder.finished["near_misses"], "collisions": recorder.finished["collisions"],
             "collisions_sumo": recorder.finished["collisions_sumo"],
             "collisions_geometric": recorder.finished["collisions_geometric"],
-            "vehicle_vehicle_collisions": self.vehicle_collisions, "sumo_version": backend.version(),
+            "vehicle_vehicle_collisions": len(self.vehicle_collisions), "sumo_version": backend.version(),
             "interface": "traci" if self.traci else "libsumo",
         }
 
@@ -385,8 +416,9 @@ def _close_quietly(sim: Any) -> None:
         pass
 
 
-def _round(value: float) -> float | str:
-    return "" if not np.isfinite(value) else round(float(value), 4)
+def _texts(values: np.ndarray) -> list[str]:
+    """Numbers as CSV text with 4 decimals; empty where NaN (no game, no command)."""
+    return ["" if value != value else f"{value:.4f}" for value in values.tolist()]
 
 
 def simulate(scenario: Scenario, policy: str, pedestrian_policy: str, out_dir: Path, gui: bool = False,
