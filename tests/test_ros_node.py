@@ -253,3 +253,13 @@ def test_ctrl_c_ends_the_node_and_keeps_the_recording(tmp_path):
     statuses_recorded = [r for r in read_recording(record, found) if r.topic == "/chicken_game_status"]
     assert statuses_recorded and not found.complete and not found.truncated
     assert replay(record).agreement == 1.0
+
+
+def test_the_penalty_fit_reads_the_recorded_game_info(run):
+    """The fitting tool's reader (chicken_traffic.fit) takes our /chicken_game_info as the pod's."""
+    from chicken_traffic.fit import read_game_info_columns
+
+    columns = read_game_info_columns(run["record"])
+    played = [i for i, interesting in enumerate(columns["interesting"]) if interesting]
+    assert len(played) >= 3 and len(columns["time_s"]) >= 40
+    assert all(columns["pedestrian_boxes"][i] > 0 and columns["pedestrian_x"][i] == pytest.approx(0.6) for i in played)
