@@ -76,6 +76,14 @@ def test_cli_errors_are_one_line_and_exit_2(argv, message, capsys):
     assert message in err and err.count("\n") == 1 and "Traceback" not in err
 
 
+def test_a_bad_cyclone_configuration_is_one_line(monkeypatch, capsys):
+    monkeypatch.setenv("CYCLONEDDS_URI", "<CycloneDDS><Domain><General><Interfaces><NetworkInterface name='nonexistent0'/>"
+                                         "</Interfaces></General></Domain></CycloneDDS>")
+    assert main(["ros-bridge", "--domain-id", "231", "--duration", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "Cyclone DDS could not start on domain 231" in err and "CYCLONEDDS_URI" in err and err.count("\n") == 1
+
+
 def test_replay_rejects_files_that_are_not_ros_bridge_recordings(tmp_path, capsys):
     text = tmp_path / "notes.mcap"
     text.write_text("not an mcap file")

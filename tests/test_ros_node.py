@@ -94,9 +94,13 @@ def forwarded(peer: Peer, command: m.Twist, timeout_s: float = 2.0) -> m.Twist |
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     """One node run through every situation; returns what the peer saw and the recording's path."""
-    os.environ["CYCLONEDDS_URI"] = loopback_config()  # this process's participant: loopback too
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("CYCLONEDDS_URI", loopback_config())  # this process's participant: loopback too
+        return drive_a_node(tmp_path_factory.mktemp("ros") / "run.mcap")
+
+
+def drive_a_node(record: Path) -> dict:
     domain = next(DOMAINS)
-    record = tmp_path_factory.mktemp("ros") / "run.mcap"
     process = start_node(domain, record, 9.0, domain_from_env=True)
     peer = Peer(domain)
     seen: dict = {}

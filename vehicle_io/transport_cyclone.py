@@ -17,7 +17,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from cyclonedds.core import InstanceState, Policy, Qos, ReadCondition, SampleState, ViewState, WaitSet
+from cyclonedds.core import DDSException, InstanceState, Policy, Qos, ReadCondition, SampleState, ViewState, WaitSet
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.internal import InvalidSample
 from cyclonedds.pub import DataWriter
@@ -68,7 +68,11 @@ class CycloneTransport:
 
     def __init__(self, domain_id: int | None = None) -> None:
         self.domain_id = ros_domain_id(domain_id)
-        self.participant = DomainParticipant(self.domain_id)
+        try:
+            self.participant = DomainParticipant(self.domain_id)
+        except DDSException as exc:
+            uri = os.environ.get("CYCLONEDDS_URI", "(unset)")
+            raise ChickenInputError(f"Cyclone DDS could not start on domain {self.domain_id} ({exc}); check CYCLONEDDS_URI = {uri[:200]}") from None
         self._waitset = WaitSet(self.participant)
         self._readers: list[tuple[DataReader, Callable[[Any], None]]] = []
         self._writers: list[DataWriter] = []
