@@ -85,10 +85,11 @@ def test_a_bad_cyclone_configuration_is_one_line(monkeypatch, capsys):
 
 
 def test_replay_rejects_files_that_are_not_ros_bridge_recordings(tmp_path, capsys):
-    text = tmp_path / "notes.mcap"
-    text.write_text("not an mcap file")
-    assert main(["replay", str(text)]) == 2
-    assert "not an MCAP file" in capsys.readouterr().err
+    for content in ("not an mcap file", "junk"):  # shorter than MCAP's 8-byte magic too
+        text = tmp_path / "notes.mcap"
+        text.write_text(content)
+        assert main(["replay", str(text)]) == 2
+        assert "not an MCAP file" in capsys.readouterr().err
     from mcap.writer import Writer
 
     foreign = tmp_path / "foreign.mcap"

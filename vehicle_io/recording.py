@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import logging
 import queue
+import struct
 import threading
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -136,5 +137,18 @@ def read_recording(path: str | Path, found: Recording) -> Iterator[RecordedMessa
                     found.complete = record.metadata.get("complete") == "true"
                 elif isinstance(record, DataEnd):
                     return
-        except (McapError, EOFError, ValueError):
+        except (McapError, EOFError, ValueError, struct.error):
             found.truncated = True
+
+
+def message_count(path: str | Path) -> int | None:
+    """The number of messages from the file's summary; None when it has none (a file cut short)."""
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as stream:
+        try:
+            summary = make_reader(stream).get_summary()
+        except (McapError, EOFError, ValueError, struct.error):
+            return None
+    return None if summary is None or summary.statistics is None else summary.statistics.message_count

@@ -18,7 +18,7 @@ from typing import Any
 
 from chicken_traffic.errors import ChickenInputError
 from vehicle_io.core import ModulatorCore
-from vehicle_io.recording import CONFIG_METADATA, Recording, read_recording
+from vehicle_io.recording import CONFIG_METADATA, Recording, message_count, read_recording
 
 INPUTS = ("pose", "plan", "detections")
 DRAWN = ("action", "speed_multiplier")
@@ -81,7 +81,7 @@ def replay(path: str | Path, seed: int | None = None, progress: bool = False) ->
     if progress:
         from tqdm import tqdm
 
-        messages = tqdm(messages, desc="replay", unit="msg")
+        messages = tqdm(messages, desc="replay", unit="msg", total=message_count(path))
     try:
         for message in messages:
             if core is None:

@@ -58,7 +58,7 @@ def _write_outputs(report, out: Path) -> list[Path]:
     probs.set_ylabel("P(vehicle yields)")
     probs.set_ylim(-0.02, 1.02)
     probs.legend(fontsize="small")
-    probs.set_title(f"Replay of {report.path}: {report.identical} of {report.decisions} decisions identical")
+    probs.set_title(f"Replay of {Path(report.path).name}: {report.identical} of {report.decisions} decisions identical")
     for key, label, offset in (("recorded_action", "recorded", 0.03), ("replayed_action", "replayed", -0.03)):
         actions.step(times, [(row[key] == "SLOW") + offset for row in report.rows], where="post", label=label)
     actions.set_yticks([0, 1], ["FAST", "SLOW"])
