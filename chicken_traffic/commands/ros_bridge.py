@@ -7,6 +7,10 @@ import logging
 import signal
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from vehicle_io.node import ChickenSpeedModulator
 
 BACKENDS = ("auto", "cyclonedds", "rclpy")
 
@@ -49,6 +53,33 @@ def _transport(backend: str, domain_id: int | None):
     return CycloneTransport(domain_id)
 
 
+def _serve(node: ChickenSpeedModulator, duration: float | None) -> bool:
+    """Run ``node`` until ``duration`` or Ctrl-C / SIGTERM, then close its recording; True when interrupted.
+
+    A signal stops the node between two callbacks, so the recording is closed cleanly; a second
+    Ctrl-C interrupts at once. With a ``duration``, an interrupted recording is marked incomplete.
+    """
+    stopped_by: list[int] = []
+
+    def on_signal(signum: int, _frame: object) -> None:
+        stopped_by.append(signum)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        node.stop()
+
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, on_signal)
+    interrupted = False
+    try:
+        node.run(duration)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        interrupted = interrupted or bool(stopped_by)
+        if node.recorder is not None:
+            node.recorder.close(complete=not (interrupted and duration is not None), reason="interrupted" if interrupted else "ended")
+    return interrupted
+
+
 def run(args: argparse.Namespace) -> int:
     from chicken_traffic.errors import ChickenInputError
     from vehicle_io.config import load_config
@@ -65,33 +96,16 @@ def run(args: argparse.Namespace) -> int:
     logging.basicConfig(level=logging.ERROR if args.quiet else logging.INFO, stream=sys.stderr, format="ros-bridge: %(levelname)s %(message)s")
 
     transport = _transport(args.backend, None if args.domain_id is None else ros_domain_id(args.domain_id))
-    node = ChickenSpeedModulator(transport, config)
-    if args.record is not None:
-        node.recorder = McapRecorder(args.record, node.config)
-    stopped_by: list[int] = []
-
-    def on_signal(signum: int, _frame: object) -> None:
-        """Stop between two callbacks, so the recording is closed cleanly; a second Ctrl-C interrupts at once."""
-        stopped_by.append(signum)
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-        node.stop()
-
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, on_signal)
-    logging.getLogger("vehicle_io").info(
-        "%s on domain %s, %s -> %s, seed %d%s", transport.name, getattr(transport, "domain_id", "ROS_DOMAIN_ID"),
-        config["topics"]["cmd_vel"], config["topics"]["cmd_vel_out"], node.core.seed,
-        f", recording to {args.record}" if args.record else "")
-    interrupted = False
-    try:
-        node.run(args.duration)
-    except KeyboardInterrupt:
-        interrupted = True
+    try:  # close the transport whatever happens: cyclonedds may hang at exit otherwise
+        node = ChickenSpeedModulator(transport, config)
+        if args.record is not None:
+            node.recorder = McapRecorder(args.record, node.config)
+        logging.getLogger("vehicle_io").info(
+            "%s on domain %s, %s -> %s, seed %d%s", transport.name, getattr(transport, "domain_id", "ROS_DOMAIN_ID"),
+            config["topics"]["cmd_vel"], config["topics"]["cmd_vel_out"], node.core.seed,
+            f", recording to {args.record}" if args.record else "")
+        interrupted = _serve(node, args.duration)
     finally:
-        interrupted = interrupted or bool(stopped_by)
-        ended_early = interrupted and args.duration is not None
-        if node.recorder is not None:
-            node.recorder.close(complete=not ended_early, reason="interrupted" if interrupted else "ended")
         transport.close()
     core = node.core
     print(f"ros-bridge: stopped{' (interrupted)' if interrupted else ''}; decision errors {core.errors}, "
