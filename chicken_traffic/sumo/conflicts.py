@@ -46,6 +46,8 @@ class ConflictMap:
     crossing_ids: list[str] = field(default_factory=list)
     reach: dict[str, tuple[float, float, float]] = field(default_factory=dict)
     """crossing -> (x, y, r): its middle and half its length; every conflict point lies within r of it."""
+    junctions: dict[str, tuple[float, float, float]] = field(default_factory=dict)
+    """junction with crossings -> (x, y, r): every point of its crossings lies within r of (x, y)."""
     net: object = None
     """The sumolib net (read with internal edges and pedestrian connections)."""
     _between: dict[tuple[str, str], tuple[str, ...]] = field(default_factory=dict)
@@ -132,7 +134,12 @@ def build_conflict_map(net_path: Path) -> ConflictMap:
         by_node.setdefault(edge.getFromNode().getID(), []).append((crossing_id, shape, lane.getWidth() / 2))
         middle = (shape[0] + shape[-1]) / 2
         reach[crossing_id] = (float(middle[0]), float(middle[1]), float(np.max(np.hypot(*(shape - middle).T))))
-    table = ConflictMap(crossing_ids=sorted(crossing_edges), net=net, reach=reach)
+    junctions = {}
+    for node_id, node_crossings in by_node.items():
+        x, y = net.getNode(node_id).getCoord()[:2]
+        radius = max(float(np.max(np.hypot(shape[:, 0] - x, shape[:, 1] - y))) for _, shape, _ in node_crossings)
+        junctions[node_id] = (float(x), float(y), radius)
+    table = ConflictMap(crossing_ids=sorted(crossing_edges), net=net, reach=reach, junctions=junctions)
     for edge in net.getEdges(withInternal=False):
         node_crossings = by_node.get(edge.getToNode().getID())
         if not node_crossings or not edge.allows("passenger"):

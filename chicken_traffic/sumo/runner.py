@@ -29,6 +29,12 @@ from chicken_traffic.sumo.conflicts import ConflictMap, build_conflict_map
 from chicken_traffic.sumo.nets import resolve_net
 from chicken_traffic.sumo.scenario import PEDESTRIAN_POLICIES, VEHICLE_POLICIES, Scenario, pass_time
 
+import traci.constants as tc
+
+PERSON_VARIABLES = [tc.VAR_ROAD_ID, tc.VAR_POSITION, tc.VAR_SPEED, tc.VAR_ANGLE, tc.VAR_NEXT_EDGE]
+VEHICLE_VARIABLES = [tc.VAR_LANE_ID, tc.VAR_LANEPOSITION, tc.VAR_ROUTE_INDEX, tc.VAR_SPEED, tc.VAR_POSITION, tc.VAR_ANGLE,
+                     tc.VAR_ALLOWED_SPEED]
+
 SHOWN_SLOW_FRACTION = 0.75
 """An agent that does not play chicken "shows" SLOW when slower than this share of its desired speed."""
 
@@ -97,12 +103,13 @@ class Run:
         self.sumo_collisions: set[tuple[str, str]] = set()
         self.vehicle_collisions: set[tuple[str, str]] = set()
         self.departed = {"vehicles": 0, "pedestrians": 0}
+        self.agent_counts: list[int] = []
+        """Vehicles plus persons in the simulation, once a simulated second."""
         self._commanded: set[str] = set()
         """Vehicles whose speed the policy sets (SUMO's own driving is switched off for them)."""
         self._slowed: dict[str, float] = {}
         """Chicken pedestrians walking below FAST, and at what speed."""
         self._present_vehicles: Any = {}
-        self._present_persons: Any = {}
 
     # -- set-up -----------------------------------------------------------------------------
     def _start(self) -> Any:
@@ -116,11 +123,14 @@ class Run:
                 sim.start(sumo_command(self.net, routes, self.out_dir, self.scenario, self.gui))
         except Exception as exc:  # libsumo and traci raise their own types; all mean SUMO refused the input
             raise ChickenInputError(f"SUMO could not start the scenario: {self._sumo_error(exc)}") from None
-        import traci.constants as tc
-
         self.tc = tc
-        sim.simulation.subscribe([tc.VAR_DEPARTED_VEHICLES_IDS, tc.VAR_DEPARTED_PERSONS_IDS,
+        sim.simulation.subscribe([tc.VAR_DEPARTED_VEHICLES_IDS, tc.VAR_DEPARTED_PERSONS_NUMBER,
                                   tc.VAR_ARRIVED_VEHICLES_IDS, tc.VAR_ARRIVED_PERSONS_IDS])
+        # Only people near a crossing can be in a game: one context subscription per junction with
+        # crossings instead of one subscription per person (most of a city's walkers are elsewhere).
+        reach = self.scenario["lookahead_s"] * self.scenario["pedestrians"]["speed_mps"]
+        for junction_id, (_, _, radius) in self.conflicts.junctions.items():
+            sim.junction.subscribeContext(junction_id, tc.CMD_GET_PERSON_VARIABLE, radius + reach, PERSON_VARIABLES)
         return sim
 
     def _sumo_error(self, exc: Exception) -> str:
@@ -140,14 +150,20 @@ class Run:
             self.persons.pop(person_id, None)
             self._slowed.pop(person_id, None)
         for vehicle_id in results.get(tc.VAR_DEPARTED_VEHICLES_IDS, ()):
-            sim.vehicle.subscribe(vehicle_id, [tc.VAR_LANE_ID, tc.VAR_LANEPOSITION, tc.VAR_ROUTE_INDEX, tc.VAR_SPEED,
-                                               tc.VAR_POSITION, tc.VAR_ANGLE, tc.VAR_ALLOWED_SPEED])
+            sim.vehicle.subscribe(vehicle_id, VEHICLE_VARIABLES)
             self.departed["vehicles"] += 1
             self.vehicles[vehicle_id] = _Vehicle(tuple(sim.vehicle.getRoute(vehicle_id)), vehicle_id in self.controlled_ids)
-        for person_id in results.get(tc.VAR_DEPARTED_PERSONS_IDS, ()):
-            sim.person.subscribe(person_id, [tc.VAR_ROAD_ID, tc.VAR_POSITION, tc.VAR_SPEED, tc.VAR_ANGLE, tc.VAR_NEXT_EDGE])
-            self.departed["pedestrians"] += 1
-            self.persons[person_id] = _Person(tuple(sim.person.getEdges(person_id)))
+        self.departed["pedestrians"] += results.get(tc.VAR_DEPARTED_PERSONS_NUMBER, 0)
+
+    def _people_near_crossings(self, sim: Any) -> dict[str, dict[int, Any]]:
+        """Every person within reach of a crossing (merged over junctions); routes read on first sight."""
+        people: dict[str, dict[int, Any]] = {}
+        for nearby in sim.junction.getAllContextSubscriptionResults().values():
+            people.update(nearby)
+        for person_id in people:
+            if person_id not in self.persons:
+                self.persons[person_id] = _Person(tuple(sim.person.getEdges(person_id)))
+        return people
 
     # -- pairing ----------------------------------------------------------------------------
     def _person_crossings(self, person_id: str, road: str, next_edge: str) -> tuple[str, ...]:
@@ -199,6 +215,7 @@ class Run:
                 if not people or not -behind_v <= distance <= lookahead_v:
                     continue
                 cx, cy = conflict.point
+                desired = min(r[allowed], fast)
                 for person_id, xy, sin_heading, cos_heading, on_crossing, person_speed in people:
                     dx, dy = cx - xy[0], cy - xy[1]
                     gap = math.hypot(dx, dy)
@@ -206,7 +223,7 @@ class Run:
                         gap = -gap  # walking away from the conflict point: past it
                     if -behind_p <= gap <= lookahead_p:
                         rows.append((vehicle_id, person_id, conflict.crossing, distance, gap, conflict.half_width,
-                                     r[speed_id], min(r[allowed], fast), r[position], r[angle_id], xy, person_speed))
+                                     r[speed_id], desired, r[position], r[angle_id], xy, person_speed))
         if not rows:
             return {}
         columns = list(zip(*rows))
@@ -257,7 +274,7 @@ class Run:
                 per_person[person_id] = min(value, per_person.get(person_id, np.inf))
         for person_id in [*per_person, *(p for p in self._slowed if p not in per_person)]:
             wanted = per_person.get(person_id, speed)  # back to FAST once out of every game
-            if wanted != self._slowed.get(person_id, speed) and person_id in self._present_persons:
+            if wanted != self._slowed.get(person_id, speed) and person_id in self.persons:  # not arrived
                 sim.person.setSpeed(person_id, float(wanted))
             if wanted < speed:
                 self._slowed[person_id] = wanted
@@ -268,8 +285,8 @@ class Run:
     # -- one decision step ------------------------------------------------------------------
     def _decide(self, sim: Any, now: float, recorder: metrics.Recorder) -> None:
         vehicle_results = sim.vehicle.getAllSubscriptionResults()
-        person_results = sim.person.getAllSubscriptionResults()
-        self._present_vehicles, self._present_persons = vehicle_results.keys(), person_results.keys()
+        person_results = self._people_near_crossings(sim)
+        self._present_vehicles = vehicle_results.keys()
         pairs = self._pairs(vehicle_results, person_results) if vehicle_results and person_results else {}
         if not pairs:
             self._vehicle_commands(sim, {"vehicle": np.zeros(0, object), "vehicle_desired": np.zeros(0)}, np.zeros(0, bool), None)
@@ -367,10 +384,11 @@ class Run:
                         self.vehicle_collisions.add((collision.collider, collision.victim))
                 if step % every == 0:
                     self._decide(sim, step * sc["step_length_s"], recorder)
-                if step % max(1, round(1.0 / sc["step_length_s"])) == 0 and self.progress:
+                if step % max(1, round(1.0 / sc["step_length_s"])) == 0:  # once a simulated second
+                    agents = sim.vehicle.getIDCount() + sim.person.getIDCount()
+                    self.agent_counts.append(agents)
                     bar.update(1)
-                    bar.set_postfix(agents=len(self._present_vehicles) + len(self._present_persons), games=recorder.games_played,
-                                    refresh=False)
+                    bar.set_postfix(agents=agents, games=recorder.games_played, refresh=False)
             complete = True
         except KeyboardInterrupt:
             pass  # keep everything collected so far; the summary says incomplete
@@ -398,6 +416,8 @@ class Run:
             "pedestrians_per_hour": self.scenario["pedestrians"]["per_hour"],
             "sim_seconds": round(sim_seconds, 3), "wall_seconds": round(wall, 3),
             "complete": complete, "vehicles_departed": self.departed["vehicles"], "pedestrians_departed": self.departed["pedestrians"],
+            "peak_agents": max(self.agent_counts, default=0),
+            "mean_agents": round(float(np.mean(self.agent_counts)), 1) if self.agent_counts else 0.0,
             **delays,
             "interactions": recorder.finished["interactions"], "games_played": recorder.finished["games_played"],
             "near_misses": recorder.finished["near_misses"], "collisions": recorder.finished["collisions"],

@@ -1,0 +1,84 @@
+"""Scale of the SUMO adapter: the grid scenario (1,000s of concurrent agents), one seed, one process.
+
+Measures, on the same traffic:
+- plain SUMO: the same sumo command and route file, nothing but ``simulationStep`` (the floor);
+- the runner with ``sumo-default`` vehicles (observation, pairing and recording, no commands);
+- the runner with ``chicken`` vehicles and pedestrians (batch decisions and speed commands);
+each through libsumo and through TraCI. Prints steps per second, the real-time factor (simulated
+seconds per wall second) and the ratios. Target: chicken at most 1.5x plain SUMO.
+Only the stepping loop is timed (SUMO's start-up and the output writing after it are not).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from chicken_traffic.sumo import backend, demand  # noqa: E402
+from chicken_traffic.sumo.conflicts import build_conflict_map  # noqa: E402
+from chicken_traffic.sumo.nets import resolve_net  # noqa: E402
+from chicken_traffic.sumo.runner import Run, sumo_command  # noqa: E402
+from chicken_traffic.sumo.scenario import load_scenario  # noqa: E402
+
+
+def plain_sumo(scenario, conflicts, out: Path, traci: bool) -> float:
+    """Wall seconds of SUMO stepping through the scenario on its own."""
+    out.mkdir(parents=True, exist_ok=True)
+    routes = out / "routes.rou.xml"
+    demand.write_routes(scenario, conflicts, routes, pedestrian_ignores_vehicles=True)
+    sim = backend.simulator(traci)
+    sim.start(sumo_command(resolve_net(scenario["net"]), routes, out, scenario, gui=False))
+    steps = int(round(scenario["duration_s"] / scenario["step_length_s"]))
+    started = time.perf_counter()
+    for _ in range(steps):
+        sim.simulationStep()
+    wall = time.perf_counter() - started
+    sim.close()
+    return wall
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", type=Path, default=ROOT / "scenarios" / "grid.toml")
+    parser.add_argument("--duration", type=float, default=600.0, help="simulated seconds (default 600)")
+    parser.add_argument("--no-traci", action="store_true", help="skip the TraCI runs")
+    args = parser.parse_args()
+    scenario = load_scenario(args.scenario).with_overrides(duration_s=args.duration)
+    conflicts = build_conflict_map(resolve_net(scenario["net"]))
+    steps = int(round(scenario["duration_s"] / scenario["step_length_s"]))
+    interfaces = ["libsumo"] if args.no_traci else ["libsumo", "traci"]
+    walls: dict[tuple[str, str], float] = {}
+    agents = None
+    with tempfile.TemporaryDirectory() as scratch:
+        for interface in interfaces:
+            traci = interface == "traci"
+            walls[interface, "plain SUMO"] = plain_sumo(scenario, conflicts, Path(scratch) / f"plain-{interface}", traci)
+            for policy in ("sumo-default", "chicken"):
+                run = Run(scenario, policy, "chicken", Path(scratch) / f"{policy}-{interface}", progress=False,
+                          conflicts=conflicts, traci=traci)
+                summary = run.execute()
+                walls[interface, f"runner, {policy}"] = summary["wall_seconds"]
+                agents = agents or summary
+            print(f"{interface}: done", file=sys.stderr)
+    print(f"{scenario.name}: {steps} steps of {scenario['step_length_s']:g} s, seed {scenario['seed']}, "
+          f"agents mean {agents['mean_agents']:.0f}, peak {agents['peak_agents']}, SUMO {backend.version()}")
+    print(f"{'interface':9s}  {'run':22s}  {'wall s':>7s}  {'steps/s':>8s}  {'real-time x':>11s}  {'vs plain':>8s}")
+    for (interface, name), wall in walls.items():
+        ratio = wall / walls[interface, "plain SUMO"]
+        print(f"{interface:9s}  {name:22s}  {wall:7.2f}  {steps / wall:8.1f}  {scenario['duration_s'] / wall:11.1f}  {ratio:7.2f}x")
+    chicken = walls["libsumo", "runner, chicken"] / walls["libsumo", "plain SUMO"]
+    print(f"chicken / plain SUMO (libsumo): {chicken:.2f}x  (target <= 1.5x: {'met' if chicken <= 1.5 else 'not met'})")
+    if not args.no_traci:
+        for name in ("plain SUMO", "runner, chicken"):
+            print(f"TraCI / libsumo, {name}: {walls['traci', name] / walls['libsumo', name]:.2f}x")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
