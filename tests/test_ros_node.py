@@ -217,7 +217,7 @@ def test_replay_with_the_recorded_seed_is_identical(run):
 
 
 def test_replay_with_another_seed_changes_only_the_draws(run):
-    reports = [replay(run["record"], seed=seed) for seed in (11, 12)]
+    reports = [replay(run["record"], seed=seed) for seed in range(11, 16)]
     for report in reports:
         assert report.same_game == report.decisions
     assert any(r.same_action < r.decisions for r in reports), "a different seed draws some actions differently"
@@ -267,3 +267,30 @@ def test_the_penalty_fit_reads_the_recorded_game_info(run):
     played = [i for i, interesting in enumerate(columns["interesting"]) if interesting]
     assert len(played) >= 3 and len(columns["time_s"]) >= 40
     assert all(columns["pedestrian_boxes"][i] > 0 and columns["pedestrian_x"][i] == pytest.approx(0.6) for i in played)
+
+
+def test_people_with_velocities_drive_the_node(tmp_path, monkeypatch):
+    """pedestrian_source: people -- the node takes people_msgs/People and plays from the velocities it carries."""
+    monkeypatch.setenv("CYCLONEDDS_URI", loopback_config())
+    domain = next(DOMAINS)
+    record = tmp_path / "people.mcap"
+    process = start_node(domain, record, 4.0, "--set", "pedestrian_source=people")
+    peer = Peer(domain)
+    try:
+        assert peer.wait_connected(10.0, pedestrians="people")
+        people = m.People(header(), [m.Person("ana", m.Point(0.6, -1.2, 0.0), m.Point(0.0, 0.4, 0.0))])
+
+        def game() -> dict | None:
+            peer.publish("pose", pose_at(0.0))
+            peer.publish("plan", plan())
+            peer.publish("people", people)
+            return wait_status(peer, lambda s: s["reason"] == "game", 0.3)
+
+        assert wait_until(lambda: game() is not None, 3.0)
+    finally:
+        peer.close()
+        returncode, stderr = finish(process, 15.0)
+    assert returncode == 0, stderr
+    report = replay(record)
+    assert report.decisions > 10 and report.identical == report.decisions
+    assert any(row["reason"] == "game" for row in report.rows)

@@ -58,7 +58,7 @@ xy_points = st.builds(lambda x, y: m.Point(x, y, 0.0), coordinates, coordinates)
 
 @st.composite
 def events(draw):
-    kind = draw(st.sampled_from(["pose", "plan", "detections", "cmd_vel", "tick"]))
+    kind = draw(st.sampled_from(["pose", "plan", "detections", "people", "cmd_vel", "tick"]))
     dt = draw(st.integers(0, SECOND // 2))
     frame = draw(frames)
     if kind == "pose":
@@ -70,6 +70,9 @@ def events(draw):
             m.Detection3D(bbox=m.BoundingBox3D(m.Pose(p)), id=i)
             for p, i in draw(st.lists(st.tuples(xy_points, st.sampled_from(["", "1", "2"])), max_size=3))
         ])
+    elif kind == "people":
+        message = m.People(people=[m.Person(name=i, position=p, velocity=v) for p, v, i in draw(
+            st.lists(st.tuples(xy_points, xy_points, st.sampled_from(["", "1", "2"])), max_size=3))])
     else:
         message = draw(twists)
     return kind, dt, frame, message
@@ -230,3 +233,24 @@ def test_near_games_never_speed_up(x, y, vx, vy, seed, command):
     assert record.speed_multiplier == (0.5 if record.action == "SLOW" else 1.0)
     assert record.game_played or record.action == "FAST"
     assert_not_faster(command, core.on_cmd_vel(command))
+
+
+def test_people_messages_carry_the_velocity_used():
+    """pedestrian_source: people takes people_msgs/People's velocities as they are: a game from one message."""
+    core = make_core(pedestrian_source="people")
+    core.on_pose(pose(T0), T0)
+    core.on_plan(plan(T0), T0)
+    people = m.People(header(T0), [m.Person("ana", m.Point(0.4, -0.8, 0.0), m.Point(0.0, 0.4, 0.0))])
+    assert core.on_people(people, T0)
+    record = core.decide(T0)
+    assert record.reason == "game" and record.pedestrian_track == "ana" and record.pedestrian_velocity == (0.0, 0.4)
+    assert (record.vehicle_boxes, record.pedestrian_boxes) == (5, 4)
+
+
+def test_malformed_people_are_dropped_with_one_log_line(caplog):
+    core = make_core(pedestrian_source="people")
+    people = m.People(header(T0), [m.Person("bo", m.Point(0.4, -0.8, 0.0), m.Point(math.nan, 0.4, 0.0))])
+    with caplog.at_level(logging.WARNING, logger="vehicle_io"):
+        assert not core.on_people(people, T0)
+    assert len(caplog.records) == 1 and "person 'bo' has NaN" in caplog.records[0].getMessage()
+    assert core.dropped["people"] == 1 and not core.tracker.tracks

@@ -81,6 +81,9 @@ detections = st.builds(
         id=texts,
     ), max_size=4),
 )
+people = st.builds(m.People, header=headers, people=st.lists(st.builds(
+    m.Person, name=texts, position=points, velocity=points, reliability=doubles,
+    tagnames=st.lists(texts, max_size=3), tags=st.lists(texts, max_size=3)), max_size=3))
 markers = st.builds(
     m.Marker,
     header=headers, ns=texts, id=int32s, type=st.integers(0, 11), action=st.integers(0, 3), pose=poses, scale=vectors,
@@ -96,7 +99,8 @@ game_infos = st.builds(
 )
 
 
-@pytest.mark.parametrize("strategy", [twists, paths, pose_stamped, detections, markers, game_infos], ids=["Twist", "Path", "PoseWithCovarianceStamped", "Detection3DArray", "Marker", "GameInfo"])
+@pytest.mark.parametrize("strategy", [twists, paths, pose_stamped, detections, markers, game_infos, people],
+                         ids=["Twist", "Path", "PoseWithCovarianceStamped", "Detection3DArray", "Marker", "GameInfo", "People"])
 @given(data=st.data())
 def test_cdr_bytes_equal_rosbags(strategy, data):
     assert_same_wire(data.draw(strategy))

@@ -26,11 +26,13 @@ def default_config() -> dict[str, Any]:
             "plan": "/plan",
             "cmd_vel": "/cmd_vel",
             "detections": "/yolo/detections_3d",
+            "people": "/people",
             "cmd_vel_out": "/cmd_vel_chicken_modulated",
             "game_info": "/chicken_game_info",
             "marker": "/chicken_conflict_marker",
             "status": "/chicken_game_status",
         },
+        "pedestrian_source": "detections",  # or "people": people_msgs/People, which carries velocities
         "map_frame": "map",
         "update_period": 0.5,  # s between decisions; a decision holds until the next
         "pedestrian_timeout": 1.0,  # s; an older track is ignored
@@ -50,6 +52,9 @@ def default_config() -> dict[str, Any]:
     }
 
 
+PEDESTRIAN_SOURCES = ("detections", "people")
+"""detections: vision_msgs/Detection3DArray, velocities estimated per track; people: people_msgs/People with velocities."""
+
 _POSITIVE = ("update_period", "pedestrian_timeout", "pose_timeout", "track_gate")
 
 
@@ -68,6 +73,8 @@ def validate(config: dict[str, Any]) -> dict[str, Any]:
             raise ChickenInputError(f"topics.{key} must be an absolute ROS topic name such as /cmd_vel, got {topic!r}")
     if not (isinstance(config["map_frame"], str) and config["map_frame"]):
         raise ChickenInputError(f"map_frame must be a non-empty frame id, got {config['map_frame']!r}")
+    if config["pedestrian_source"] not in PEDESTRIAN_SOURCES:
+        raise ChickenInputError(f"pedestrian_source must be one of {', '.join(PEDESTRIAN_SOURCES)}, got {config['pedestrian_source']!r}")
     classes = config["pedestrian_classes"]
     if not (isinstance(classes, list) and all(isinstance(c, str) for c in classes)):
         raise ChickenInputError(f"pedestrian_classes must be a list of class ids, got {classes!r}")

@@ -1,7 +1,7 @@
 """The ChickenSpeedModulator's state and decisions, free of any transport (the node, replay and tests share it).
 
-Inputs arrive through ``on_pose``, ``on_plan``, ``on_detections`` and ``on_cmd_vel`` with the
-node's clock in integer nanoseconds; ``decide(now_ns)`` runs every update period and its result
+Inputs arrive through ``on_pose``, ``on_plan``, ``on_detections`` (or ``on_people``) and
+``on_cmd_vel`` with the node's clock in integer nanoseconds; ``decide(now_ns)`` runs every update period and its result
 holds until the next one. All game logic is :class:`chicken_traffic.ChickenController`'s.
 
 Safety invariants:
@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from chicken_traffic.controller import FAST, SLOW, ChickenController
-from vehicle_io.messages import Detection3D, Detection3DArray, Path, PoseWithCovarianceStamped, Twist, stamp_ns
+from vehicle_io.messages import Detection3D, Detection3DArray, Path, People, PoseWithCovarianceStamped, Twist, stamp_ns
 from vehicle_io.modulation import is_finite_twist, modulate
 from vehicle_io.tracking import PedestrianTracker
 
@@ -160,6 +160,22 @@ class ModulatorCore:
         for measured_ns, observations in by_stamp.items():
             self.tracker.update(observations, measured_ns, now_ns)
         return bool(by_stamp) or not message.detections
+
+    def on_people(self, message: People, now_ns: int) -> bool:
+        """Update the tracks from people_msgs/People, whose velocities are used as they are; False when all are dropped."""
+        if not self._frame_ok("people", message.header.frame_id):
+            return False
+        observations, velocities = [], []
+        for person in message.people:
+            values = (person.position.x, person.position.y, person.velocity.x, person.velocity.y)
+            if not all(math.isfinite(v) for v in values):
+                self._drop("people", f"person {person.name!r} has NaN or infinite values")
+                continue
+            observations.append((person.name, person.position.x, person.position.y))
+            velocities.append((person.velocity.x, person.velocity.y))
+        if observations:
+            self.tracker.update(observations, stamp_ns(message.header.stamp) or now_ns, now_ns, velocities)
+        return bool(observations) or not message.people
 
     def _observation(self, detection: Detection3D) -> tuple[str, float, float] | None:
         """``(id, x, y)`` of a pedestrian detection, or None for another class or a malformed one."""

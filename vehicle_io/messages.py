@@ -6,7 +6,8 @@ the ``.msg`` definitions of ROS 2 Humble (identical on the wire in Jazzy and Kil
 ``vision_msgs`` is version 4 (Humble and later): ``Detection3D`` has ``results`` of
 ``ObjectHypothesisWithPose`` (a nested ``hypothesis`` plus ``pose``), ``bbox`` and a string
 ``id`` (the tracker's id); the older ``source_cloud``, ``is_tracking`` and ``tracking_id`` are gone.
-``GameInfo`` is the pod's ``pod2_msgs/msg/GameInfo`` (``msg/GameInfo.msg`` beside this file).
+``GameInfo`` is the pod's ``pod2_msgs/msg/GameInfo`` (``msg/GameInfo.msg`` beside this file);
+``People`` is ``people_msgs/msg/People`` (wg-perception/people), tracked people with velocities.
 """
 
 # No `from __future__ import annotations`: cyclonedds resolves field types from live annotations.
@@ -138,6 +139,22 @@ class Detection3DArray(IdlStruct, typename="vision_msgs::msg::dds_::Detection3DA
 
 
 @dataclass
+class Person(IdlStruct, typename="people_msgs::msg::dds_::Person_"):
+    name: str = ""
+    position: Point = field(default_factory=Point)
+    velocity: Point = field(default_factory=Point)
+    reliability: t.float64 = 0.0
+    tagnames: t.sequence[str] = field(default_factory=list)
+    tags: t.sequence[str] = field(default_factory=list)
+
+
+@dataclass
+class People(IdlStruct, typename="people_msgs::msg::dds_::People_"):
+    header: Header = field(default_factory=Header)
+    people: t.sequence[Person] = field(default_factory=list)
+
+
+@dataclass
 class CompressedImage(IdlStruct, typename="sensor_msgs::msg::dds_::CompressedImage_"):
     header: Header = field(default_factory=Header)
     format: str = ""
@@ -208,7 +225,7 @@ ROS_TYPES: dict[str, type[IdlStruct]] = {
     ros_type_name(cls): cls
     for cls in (Time, Duration, Header, String, ColorRGBA, Point, Vector3, Quaternion, Pose, PoseStamped,
                 PoseWithCovariance, PoseWithCovarianceStamped, Twist, Path, ObjectHypothesis,
-                ObjectHypothesisWithPose, BoundingBox3D, Detection3D, Detection3DArray, CompressedImage,
+                ObjectHypothesisWithPose, BoundingBox3D, Detection3D, Detection3DArray, Person, People, CompressedImage,
                 UVCoordinate, MeshFile, Marker, GameInfo)
 }
 """Every message class by its ROS 2 name, e.g. ``"geometry_msgs/msg/Twist"``."""

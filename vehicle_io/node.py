@@ -18,7 +18,7 @@ from collections.abc import Callable
 from typing import Any, Protocol
 
 from vehicle_io.core import DecisionRecord, ModulatorCore
-from vehicle_io.messages import Detection3DArray, GameInfo, Marker, Path, PoseWithCovarianceStamped, String, Twist
+from vehicle_io.messages import Detection3DArray, GameInfo, Marker, Path, People, PoseWithCovarianceStamped, String, Twist
 from vehicle_io.outputs import conflict_marker, game_info, status
 from vehicle_io.recording import McapRecorder
 
@@ -56,7 +56,10 @@ class ChickenSpeedModulator:
         self._publishers = {key: transport.publisher(topics[key], kind) for key, kind in OUTPUTS.items()}
         self._subscribe("pose", PoseWithCovarianceStamped, self.core.on_pose)
         self._subscribe("plan", Path, self.core.on_plan)
-        self._subscribe("detections", Detection3DArray, self.core.on_detections)
+        if self.config["pedestrian_source"] == "people":
+            self._subscribe("people", People, self.core.on_people)
+        else:
+            self._subscribe("detections", Detection3DArray, self.core.on_detections)
         self._subscribe("cmd_vel", Twist, lambda message, _now: self._forward(message))
 
     def _subscribe(self, key: str, message_type: type, handler: Callable[[Any, int], Any]) -> None:

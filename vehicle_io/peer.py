@@ -17,10 +17,10 @@ from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
 from vehicle_io.config import default_config
-from vehicle_io.messages import Detection3DArray, GameInfo, Marker, Path, PoseWithCovarianceStamped, String, Twist
+from vehicle_io.messages import Detection3DArray, GameInfo, Marker, Path, People, PoseWithCovarianceStamped, String, Twist
 from vehicle_io.transport_cyclone import ROS_DEFAULT_QOS
 
-PEER_WRITES = {"pose": PoseWithCovarianceStamped, "plan": Path, "detections": Detection3DArray, "cmd_vel": Twist}
+PEER_WRITES = {"pose": PoseWithCovarianceStamped, "plan": Path, "detections": Detection3DArray, "people": People, "cmd_vel": Twist}
 PEER_READS = {"cmd_vel_out": Twist, "game_info": GameInfo, "marker": Marker, "status": String}
 
 
@@ -48,15 +48,16 @@ class Peer:
         """Every message received on output ``key`` since the last call."""
         return [s for s in self.readers[key].take(N=1000) if not isinstance(s, InvalidSample)]
 
-    def connected(self) -> bool:
-        """True when the node reads all our inputs and we read all its outputs."""
-        writers = all(w.get_publication_matched_status().current_count > 0 for w in self.writers.values())
+    def connected(self, pedestrians: str = "detections") -> bool:
+        """True when the node reads our inputs (pedestrians from ``pedestrians``) and we read all its outputs."""
+        inputs = [key for key in PEER_WRITES if key not in ("detections", "people") or key == pedestrians]
+        writers = all(self.writers[key].get_publication_matched_status().current_count > 0 for key in inputs)
         readers = all(r.get_subscription_matched_status().current_count > 0 for r in self.readers.values())
         return writers and readers
 
-    def wait_connected(self, timeout_s: float) -> bool:
-        """Wait up to ``timeout_s`` for discovery to match every endpoint."""
-        return wait_until(self.connected, timeout_s)
+    def wait_connected(self, timeout_s: float, pedestrians: str = "detections") -> bool:
+        """Wait up to ``timeout_s`` for discovery to match every endpoint the node has."""
+        return wait_until(lambda: self.connected(pedestrians), timeout_s)
 
     def wait_for(self, key: str, accept: Callable[[Any], bool], timeout_s: float) -> Any | None:
         """The first message on output ``key`` that ``accept`` takes, within ``timeout_s`` (else None)."""

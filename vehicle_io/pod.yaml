@@ -6,10 +6,12 @@ topics:
   plan: /plan                           # nav_msgs/Path from nav2's planner
   cmd_vel: /cmd_vel                     # geometry_msgs/Twist from nav2's controller
   detections: /yolo/detections_3d       # vision_msgs/Detection3DArray (vision_msgs 4), map frame
+  people: /people                       # people_msgs/People, with pedestrian_source: people
   cmd_vel_out: /cmd_vel_chicken_modulated   # remap the motor driver's input here
   game_info: /chicken_game_info         # pod2_msgs/GameInfo
   marker: /chicken_conflict_marker      # visualization_msgs/Marker at the conflict point
   status: /chicken_game_status          # std_msgs/String, JSON: why no game, error and drop counts
+pedestrian_source: detections   # or people: take positions and velocities from people_msgs/People
 map_frame: map
 update_period: 0.5        # s between decisions; each holds until the next
 pedestrian_timeout: 1.0   # s; an older track counts as no pedestrian

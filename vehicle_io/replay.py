@@ -20,7 +20,7 @@ from chicken_traffic.errors import ChickenInputError
 from vehicle_io.core import ModulatorCore
 from vehicle_io.recording import CONFIG_METADATA, Recording, message_count, read_recording
 
-INPUTS = ("pose", "plan", "detections")
+INPUTS = ("pose", "plan", "detections", "people")
 DRAWN = ("action", "speed_multiplier")
 """Decision fields that depend on the random draw."""
 

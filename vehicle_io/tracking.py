@@ -22,7 +22,7 @@ class Track:
 
 
 class PedestrianTracker:
-    """Velocity per track id from successive positions, exponentially smoothed.
+    """Velocity per track id from successive positions, exponentially smoothed (or as given).
 
     Detections without an id continue the nearest anonymous track within ``gate`` metres, else
     start a new one. A detection stamped no later than its track's last one is ignored (it
@@ -36,13 +36,21 @@ class PedestrianTracker:
         self.tracks: dict[str, Track] = {}
         self._anonymous_count = 0
 
-    def update(self, observations: list[tuple[str, float, float]], stamp_ns: int, seen_ns: int) -> None:
-        """Add one message's detections: ``(track_id or "", x, y)`` each, measured at ``stamp_ns``."""
+    def update(self, observations: list[tuple[str, float, float]], stamp_ns: int, seen_ns: int,
+               velocities: list[tuple[float, float]] | None = None) -> None:
+        """Add one message's detections: ``(track_id or "", x, y)`` each, measured at ``stamp_ns``.
+
+        ``velocities`` (one per observation, from a message that carries them) are taken as
+        they are instead of being estimated.
+        """
         claimed: set[str] = set()
-        for track_id, x, y in observations:
+        for index, (track_id, x, y) in enumerate(observations):
             key = track_id or self._anonymous_match(x, y, claimed)
             claimed.add(key)
-            self._observe(key, (x, y), stamp_ns, seen_ns)
+            if velocities is None:
+                self._observe(key, (x, y), stamp_ns, seen_ns)
+            else:
+                self.tracks[key] = Track((x, y), velocities[index], stamp_ns, seen_ns)
         self._forget(seen_ns)
 
     def fresh(self, now_ns: int, timeout_ns: int) -> dict[str, Track]:
