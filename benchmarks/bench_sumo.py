@@ -2,6 +2,7 @@
 
 Measures, on the same traffic:
 - plain SUMO: the same sumo command and route file, nothing but ``simulationStep`` (the floor);
+- SUMO + subscriptions: the floor plus reading what the runner reads, with no Python work on it;
 - the runner with ``sumo-default`` vehicles (observation, pairing and recording, no commands);
 - the runner with ``chicken`` vehicles and pedestrians (batch decisions and speed commands);
 each through libsumo and through TraCI. Prints steps per second, the real-time factor (simulated
@@ -23,21 +24,36 @@ sys.path.insert(0, str(ROOT))
 from chicken_traffic.sumo import backend, demand  # noqa: E402
 from chicken_traffic.sumo.conflicts import build_conflict_map  # noqa: E402
 from chicken_traffic.sumo.nets import resolve_net  # noqa: E402
-from chicken_traffic.sumo.runner import Run, sumo_command  # noqa: E402
+from chicken_traffic.sumo.runner import PERSON_VARIABLES, VEHICLE_VARIABLES, Run, sumo_command, tc  # noqa: E402
 from chicken_traffic.sumo.scenario import load_scenario  # noqa: E402
 
 
-def plain_sumo(scenario, conflicts, out: Path, traci: bool) -> float:
-    """Wall seconds of SUMO stepping through the scenario on its own."""
+def plain_sumo(scenario, conflicts, out: Path, traci: bool, observe: bool = False) -> float:
+    """Wall seconds of SUMO stepping through the scenario on its own.
+
+    ``observe``: also make and read the runner's subscriptions (every vehicle, the people near
+    crossings) and SUMO's collision list, with no Python work on them: what observing costs SUMO.
+    """
     out.mkdir(parents=True, exist_ok=True)
     routes = out / "routes.rou.xml"
     demand.write_routes(scenario, conflicts, routes, pedestrian_ignores_vehicles=True)
     sim = backend.simulator(traci)
     sim.start(sumo_command(resolve_net(scenario["net"]), routes, out, scenario, gui=False))
     steps = int(round(scenario["duration_s"] / scenario["step_length_s"]))
+    if observe:
+        sim.simulation.subscribe([tc.VAR_DEPARTED_VEHICLES_IDS])
+        reach = scenario["lookahead_s"] * scenario["pedestrians"]["speed_mps"]
+        for junction_id, (_, _, radius) in conflicts.junctions.items():
+            sim.junction.subscribeContext(junction_id, tc.CMD_GET_PERSON_VARIABLE, radius + reach, PERSON_VARIABLES)
     started = time.perf_counter()
     for _ in range(steps):
         sim.simulationStep()
+        if observe:
+            for vehicle_id in sim.simulation.getSubscriptionResults().get(tc.VAR_DEPARTED_VEHICLES_IDS, ()):
+                sim.vehicle.subscribe(vehicle_id, VEHICLE_VARIABLES)
+            sim.vehicle.getAllSubscriptionResults()
+            sim.junction.getAllContextSubscriptionResults()
+            sim.simulation.getCollisions()
     wall = time.perf_counter() - started
     sim.close()
     return wall
@@ -59,6 +75,8 @@ def main() -> int:
         for interface in interfaces:
             traci = interface == "traci"
             walls[interface, "plain SUMO"] = plain_sumo(scenario, conflicts, Path(scratch) / f"plain-{interface}", traci)
+            walls[interface, "SUMO + subscriptions"] = plain_sumo(scenario, conflicts, Path(scratch) / f"observed-{interface}",
+                                                                  traci, observe=True)
             for policy in ("sumo-default", "chicken"):
                 run = Run(scenario, policy, "chicken", Path(scratch) / f"{policy}-{interface}", progress=False,
                           conflicts=conflicts, traci=traci)
