@@ -2,9 +2,10 @@
 
 Each decision step (every ``decision_period_s``):
 
-1. read every vehicle and person from libsumo subscriptions (one call for each kind);
+1. read every vehicle (one subscription each) and the people near crossings (one context
+   subscription per junction with crossings);
 2. pair each vehicle with the pedestrians heading for a crossing its route crosses at the next
-   junction, both within ``lookahead_s`` at FAST speed of the conflict point;
+   junction, both within ``lookahead_s`` at FAST speed of the conflict point (``pairing``);
 3. decide all live pairs (both still before the conflict point) with one batched
    ``decide_distances`` call of the vehicle controller and one of the pedestrian controller;
 4. command speeds: a vehicle or pedestrian in several pairs takes the slowest of its commands;
@@ -14,9 +15,7 @@ Each decision step (every ``decision_period_s``):
 
 from __future__ import annotations
 
-import math
 import time
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +26,7 @@ from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.sumo import backend, demand, metrics, policies
 from chicken_traffic.sumo.conflicts import ConflictMap, build_conflict_map
 from chicken_traffic.sumo.nets import resolve_net
+from chicken_traffic.sumo.pairing import PairFinder, Person, Vehicle
 from chicken_traffic.sumo.scenario import PEDESTRIAN_POLICIES, VEHICLE_POLICIES, Scenario, pass_time
 
 import traci.constants as tc
@@ -37,21 +37,6 @@ VEHICLE_VARIABLES = [tc.VAR_LANE_ID, tc.VAR_LANEPOSITION, tc.VAR_ROUTE_INDEX, tc
 
 SHOWN_SLOW_FRACTION = 0.75
 """An agent that does not play chicken "shows" SLOW when slower than this share of its desired speed."""
-
-
-@dataclass
-class _Vehicle:
-    route: tuple[str, ...]
-    controlled: bool
-
-
-@dataclass
-class _Person:
-    edges: tuple[str, ...]
-    index: int = 0
-    where: tuple[str, str] = ("", "")
-    """(road, next edge) of the last lookup, and its answer: people stay on an edge for many steps."""
-    crossings: tuple[str, ...] = ()
 
 
 def controllers(scenario: Scenario) -> tuple[ChickenController, ChickenController]:
@@ -95,10 +80,10 @@ class Run:
         self.traci = traci or gui  # sumo-gui needs TraCI's socket; libsumo otherwise (faster)
         self.net = resolve_net(scenario["net"])
         self.conflicts = conflicts or build_conflict_map(self.net)
-        self.crossings = frozenset(self.conflicts.crossing_ids)
+        self.pair_finder = PairFinder(self.conflicts, scenario)
         self.vehicle_controller, self.pedestrian_controller = controllers(scenario)
-        self.vehicles: dict[str, _Vehicle] = {}
-        self.persons: dict[str, _Person] = {}
+        self.vehicles: dict[str, Vehicle] = {}
+        self.persons: dict[str, Person] = {}
         self.controlled_ids: set[str] = set()
         self.sumo_collisions: set[tuple[str, str]] = set()
         self.vehicle_collisions: set[tuple[str, str]] = set()
@@ -123,7 +108,6 @@ class Run:
                 sim.start(sumo_command(self.net, routes, self.out_dir, self.scenario, self.gui))
         except Exception as exc:  # libsumo and traci raise their own types; all mean SUMO refused the input
             raise ChickenInputError(f"SUMO could not start the scenario: {self._sumo_error(exc)}") from None
-        self.tc = tc
         sim.simulation.subscribe([tc.VAR_DEPARTED_VEHICLES_IDS, tc.VAR_DEPARTED_PERSONS_NUMBER,
                                   tc.VAR_ARRIVED_VEHICLES_IDS, tc.VAR_ARRIVED_PERSONS_IDS])
         # Only people near a crossing can be in a game: one context subscription per junction with
@@ -142,7 +126,6 @@ class Run:
 
     def _on_departures(self, sim: Any, results: dict[int, Any]) -> None:
         """Subscribe to new agents (and read their routes once); forget arrived ones."""
-        tc = self.tc
         for vehicle_id in results.get(tc.VAR_ARRIVED_VEHICLES_IDS, ()):
             self.vehicles.pop(vehicle_id, None)
             self._commanded.discard(vehicle_id)
@@ -152,7 +135,7 @@ class Run:
         for vehicle_id in results.get(tc.VAR_DEPARTED_VEHICLES_IDS, ()):
             sim.vehicle.subscribe(vehicle_id, VEHICLE_VARIABLES)
             self.departed["vehicles"] += 1
-            self.vehicles[vehicle_id] = _Vehicle(tuple(sim.vehicle.getRoute(vehicle_id)), vehicle_id in self.controlled_ids)
+            self.vehicles[vehicle_id] = Vehicle(tuple(sim.vehicle.getRoute(vehicle_id)), vehicle_id in self.controlled_ids)
         self.departed["pedestrians"] += results.get(tc.VAR_DEPARTED_PERSONS_NUMBER, 0)
 
     def _people_near_crossings(self, sim: Any) -> dict[str, dict[int, Any]]:
@@ -162,74 +145,8 @@ class Run:
             people.update(nearby)
         for person_id in people:
             if person_id not in self.persons:
-                self.persons[person_id] = _Person(tuple(sim.person.getEdges(person_id)))
+                self.persons[person_id] = Person(tuple(sim.person.getEdges(person_id)))
         return people
-
-    # -- pairing ----------------------------------------------------------------------------
-    def _person_crossings(self, person_id: str, road: str, next_edge: str) -> tuple[str, ...]:
-        """The crossing(s) a person is on or heading for next."""
-        person = self.persons[person_id]
-        if person.where == (road, next_edge):
-            return person.crossings
-        person.where = (road, next_edge)
-        if road in self.crossings:
-            person.crossings = (road,)
-        elif road.startswith(":"):
-            person.crossings = (next_edge,) if next_edge in self.crossings else ()
-        else:
-            edges = person.edges
-            if person.index < len(edges) and edges[person.index] != road and road in edges[person.index:]:
-                person.index = edges.index(road, person.index)
-            has_next = person.index + 1 < len(edges)
-            person.crossings = self.conflicts.crossings_between(edges[person.index], edges[person.index + 1]) if has_next else ()
-        return person.crossings
-
-    def _pairs(self, vehicle_results: dict, person_results: dict) -> dict[str, np.ndarray]:
-        """Every tracked (vehicle, pedestrian, crossing) pair with signed distances to its conflict."""
-        tc, sc = self.tc, self.scenario
-        lookahead_v = sc["lookahead_s"] * sc["vehicles"]["speed_mps"]
-        lookahead_p = sc["lookahead_s"] * sc["pedestrians"]["speed_mps"]
-        behind_v = sc["vehicles"]["length_m"] + 2 * sc["boxes"]["vehicle_m"]
-        behind_p = 2 * sc["boxes"]["pedestrian_m"] + sc["vehicles"]["width_m"]
-        road_id, position, angle_id, speed_id, next_id = tc.VAR_ROAD_ID, tc.VAR_POSITION, tc.VAR_ANGLE, tc.VAR_SPEED, tc.VAR_NEXT_EDGE
-        walkers: dict[str, list[tuple]] = {}
-        reach = self.conflicts.reach
-        # sorted: the pair order (and so the random draws) must not depend on the interface's dict order
-        for person_id, r in sorted(person_results.items()):
-            road = r[road_id]
-            x, y = r[position]
-            for crossing in self._person_crossings(person_id, road, r[next_id]):
-                cx, cy, half_length = reach[crossing]
-                if math.hypot(x - cx, y - cy) > lookahead_p + half_length:
-                    continue  # too far from every conflict point on this crossing
-                heading = math.radians(r[angle_id])
-                walkers.setdefault(crossing, []).append((person_id, r[position], math.sin(heading), math.cos(heading),
-                                                         road == crossing, r[speed_id]))
-        rows: list[tuple] = []
-        fast = sc["vehicles"]["speed_mps"]
-        lane_id, lane_position, route_index, allowed = tc.VAR_LANE_ID, tc.VAR_LANEPOSITION, tc.VAR_ROUTE_INDEX, tc.VAR_ALLOWED_SPEED
-        for vehicle_id, r in sorted(vehicle_results.items()):
-            for conflict in self.conflicts.conflicts(r[lane_id], self.vehicles[vehicle_id].route, r[route_index]):
-                people = walkers.get(conflict.crossing)
-                distance = conflict.offset - r[lane_position]
-                if not people or not -behind_v <= distance <= lookahead_v:
-                    continue
-                cx, cy = conflict.point
-                desired = min(r[allowed], fast)
-                for person_id, xy, sin_heading, cos_heading, on_crossing, person_speed in people:
-                    dx, dy = cx - xy[0], cy - xy[1]
-                    gap = math.hypot(dx, dy)
-                    if on_crossing and dx * sin_heading + dy * cos_heading < 0:
-                        gap = -gap  # walking away from the conflict point: past it
-                    if -behind_p <= gap <= lookahead_p:
-                        rows.append((vehicle_id, person_id, conflict.crossing, distance, gap, conflict.half_width,
-                                     r[speed_id], desired, r[position], r[angle_id], xy, person_speed))
-        if not rows:
-            return {}
-        columns = list(zip(*rows))
-        names = ["vehicle", "person", "crossing", "vehicle_distance", "pedestrian_distance", "half_width",
-                 "vehicle_speed", "vehicle_desired", "vehicle_xy", "vehicle_angle", "person_xy", "person_speed"]
-        return {name: np.array(column, dtype=object if i < 3 else float) for i, (name, column) in enumerate(zip(names, columns))}
 
     # -- commands ---------------------------------------------------------------------------
     def _vehicle_commands(self, sim: Any, pairs: dict[str, np.ndarray], live: np.ndarray, decision) -> np.ndarray:
@@ -287,7 +204,7 @@ class Run:
         vehicle_results = sim.vehicle.getAllSubscriptionResults()
         person_results = self._people_near_crossings(sim)
         self._present_vehicles = vehicle_results.keys()
-        pairs = self._pairs(vehicle_results, person_results) if vehicle_results and person_results else {}
+        pairs = self.pair_finder.pairs(vehicle_results, person_results, self.vehicles, self.persons) if vehicle_results and person_results else {}
         if not pairs:
             self._vehicle_commands(sim, {"vehicle": np.zeros(0, object), "vehicle_desired": np.zeros(0)}, np.zeros(0, bool), None)
             self._pedestrian_commands(sim, {"person": np.zeros(0, object)}, np.zeros(0, bool), None)

@@ -1,0 +1,117 @@
+"""Pairing: which vehicles and pedestrians head for the same conflict point, and how far each is.
+
+A vehicle is paired with every pedestrian heading for a crossing that the vehicle's route crosses at
+its next junction (``ConflictMap``), while both are within ``lookahead_s`` at FAST speed of the
+conflict point. Vehicle distance is arc length along its lanes; pedestrian distance the straight
+line to the conflict point, negative once a person on the crossing walks away from it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import traci.constants as tc
+
+from chicken_traffic.sumo.conflicts import ConflictMap
+from chicken_traffic.sumo.scenario import Scenario
+
+PAIR_COLUMNS = ["vehicle", "person", "crossing", "vehicle_distance", "pedestrian_distance", "half_width",
+                "vehicle_speed", "vehicle_desired", "vehicle_xy", "vehicle_angle", "person_xy", "person_speed"]
+
+
+@dataclass
+class Vehicle:
+    """What the runner keeps of a vehicle: its route (read once) and whether the policy drives it."""
+
+    route: tuple[str, ...]
+    controlled: bool
+
+
+@dataclass
+class Person:
+    """What the runner keeps of a person: its walk and where along it it is."""
+
+    edges: tuple[str, ...]
+    index: int = 0
+    where: tuple[str, str] = ("", "")
+    """(road, next edge) of the last lookup, and its answer: people stay on an edge for many steps."""
+    crossings: tuple[str, ...] = ()
+
+
+
+class PairFinder:
+    """Pairs of one net and scenario; people's next crossings are cached between steps."""
+
+    def __init__(self, conflicts: ConflictMap, scenario: Scenario) -> None:
+        self.conflicts, self.scenario = conflicts, scenario
+        self.crossings = frozenset(conflicts.crossing_ids)
+
+    def _person_crossings(self, person: Person, road: str, next_edge: str) -> tuple[str, ...]:
+        """The crossing(s) a person is on or heading for next."""
+        if person.where == (road, next_edge):
+            return person.crossings
+        person.where = (road, next_edge)
+        if road in self.crossings:
+            person.crossings = (road,)
+        elif road.startswith(":"):
+            person.crossings = (next_edge,) if next_edge in self.crossings else ()
+        else:
+            edges = person.edges
+            if person.index < len(edges) and edges[person.index] != road and road in edges[person.index:]:
+                person.index = edges.index(road, person.index)
+            has_next = person.index + 1 < len(edges)
+            person.crossings = self.conflicts.crossings_between(edges[person.index], edges[person.index + 1]) if has_next else ()
+        return person.crossings
+
+    def pairs(self, vehicle_results: dict, person_results: dict, vehicles: dict[str, Vehicle],
+              persons: dict[str, Person]) -> dict[str, np.ndarray]:
+        """Every tracked (vehicle, pedestrian, crossing) pair with signed distances to its conflict.
+
+        Signed: positive before the conflict point, negative past it. Tracked: from ``lookahead_s``
+        at FAST speed before it until the vehicle's body and the pedestrian have cleared it.
+        Columns of :data:`PAIR_COLUMNS`; empty without pairs.
+        """
+        sc = self.scenario
+        lookahead_v = sc["lookahead_s"] * sc["vehicles"]["speed_mps"]
+        lookahead_p = sc["lookahead_s"] * sc["pedestrians"]["speed_mps"]
+        behind_v = sc["vehicles"]["length_m"] + 2 * sc["boxes"]["vehicle_m"]
+        behind_p = 2 * sc["boxes"]["pedestrian_m"] + sc["vehicles"]["width_m"]
+        road_id, position, angle_id, speed_id, next_id = tc.VAR_ROAD_ID, tc.VAR_POSITION, tc.VAR_ANGLE, tc.VAR_SPEED, tc.VAR_NEXT_EDGE
+        walkers: dict[str, list[tuple]] = {}
+        reach = self.conflicts.reach
+        # sorted: the pair order (and so the random draws) must not depend on the interface's dict order
+        for person_id, r in sorted(person_results.items()):
+            road = r[road_id]
+            x, y = r[position]
+            for crossing in self._person_crossings(persons[person_id], road, r[next_id]):
+                cx, cy, half_length = reach[crossing]
+                if math.hypot(x - cx, y - cy) > lookahead_p + half_length:
+                    continue  # too far from every conflict point on this crossing
+                heading = math.radians(r[angle_id])
+                walkers.setdefault(crossing, []).append((person_id, r[position], math.sin(heading), math.cos(heading),
+                                                         road == crossing, r[speed_id]))
+        rows: list[tuple] = []
+        fast = sc["vehicles"]["speed_mps"]
+        lane_id, lane_position, route_index, allowed = tc.VAR_LANE_ID, tc.VAR_LANEPOSITION, tc.VAR_ROUTE_INDEX, tc.VAR_ALLOWED_SPEED
+        for vehicle_id, r in sorted(vehicle_results.items()):
+            for conflict in self.conflicts.conflicts(r[lane_id], vehicles[vehicle_id].route, r[route_index]):
+                people = walkers.get(conflict.crossing)
+                distance = conflict.offset - r[lane_position]
+                if not people or not -behind_v <= distance <= lookahead_v:
+                    continue
+                cx, cy = conflict.point
+                desired = min(r[allowed], fast)
+                for person_id, xy, sin_heading, cos_heading, on_crossing, person_speed in people:
+                    dx, dy = cx - xy[0], cy - xy[1]
+                    gap = math.hypot(dx, dy)
+                    if on_crossing and dx * sin_heading + dy * cos_heading < 0:
+                        gap = -gap  # walking away from the conflict point: past it
+                    if -behind_p <= gap <= lookahead_p:
+                        rows.append((vehicle_id, person_id, conflict.crossing, distance, gap, conflict.half_width,
+                                     r[speed_id], desired, r[position], r[angle_id], xy, person_speed))
+        if not rows:
+            return {}
+        columns = zip(*rows)
+        return {name: np.array(column, dtype=object if i < 3 else float) for i, (name, column) in enumerate(zip(PAIR_COLUMNS, columns))}
