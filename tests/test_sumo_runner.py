@@ -181,3 +181,12 @@ def test_a_sumo_error_is_one_clear_error(tmp_path):
     scenario = load_scenario(SCENARIOS / "crosswalk.toml").with_overrides(net=str(broken))
     with pytest.raises(ChickenInputError, match="SUMO could not start the scenario: Error: The tls 'nosuchlight' is not known"):
         simulate(scenario, "chicken", "chicken", tmp_path / "out", progress=False)
+
+
+def test_the_city_grid_runs_with_random_trips(tmp_path):
+    scenario = load_scenario(SCENARIOS / "grid.toml").with_overrides(duration_s=90.0)
+    summary = simulate(scenario, "chicken", "chicken", tmp_path, progress=False)
+    assert summary["complete"] and summary["peak_agents"] > 100
+    interactions = rows(tmp_path / "interactions.csv")
+    assert summary["interactions"] == len(interactions) > 0
+    assert len({r["crossing_id"] for r in interactions}) > 5  # games all over the city, not at one crossing
