@@ -417,3 +417,50 @@ class ChickenController:
         chosen = interesting[np.argmin(evaluated["vehicle_time"][interesting])]
         decision = self._batch(evaluated, *self._draw(evaluated, np.array([chosen])))[chosen]
         return Decision(**{**decision.to_dict(), "pedestrian_index": int(chosen)})
+
+
+BELIEFS = ("own", "shared")
+
+
+def agent_controllers(
+    vehicle_u_crash: float,
+    pedestrian_u_crash: float,
+    *,
+    beliefs: str = "own",
+    vehicle_seed: int | None = None,
+    pedestrian_seed: int | None = None,
+    **settings: Any,
+) -> tuple[ChickenController, ChickenController]:
+    """The vehicle-role and the pedestrian-role controller of a simulation where both agents play.
+
+    ``beliefs="own"`` (the default): each agent plays the symmetric game with its own penalty, as
+    the pod did with 100 s and as the paper fitted pedestrians with 3 s, so simulated pedestrians
+    behave as the fitted ones. ``"shared"``: both play the one asymmetric game with both penalties
+    known; then each agent's yield probabilities are set by the *other's* penalty (see
+    :mod:`chicken_traffic.solver`), and a 3 s pedestrian facing a 100 s vehicle yields as a 100 s one.
+    """
+    if beliefs not in BELIEFS:
+        raise ChickenInputError(f"beliefs must be one of {', '.join(BELIEFS)}, got {beliefs!r}")
+    vehicle_belief = vehicle_u_crash if beliefs == "own" else pedestrian_u_crash
+    pedestrian_belief = pedestrian_u_crash if beliefs == "own" else vehicle_u_crash
+    return (
+        ChickenController(u_crash=vehicle_u_crash, pedestrian_u_crash=vehicle_belief, role="vehicle", seed=vehicle_seed, **settings),
+        ChickenController(u_crash=pedestrian_belief, pedestrian_u_crash=pedestrian_u_crash, role="pedestrian", seed=pedestrian_seed, **settings),
+    )
+
+
+def body_pass_time(
+    vehicle_length: float, vehicle_width: float, pedestrian_size: float, vehicle_fast_speed: float, pedestrian_fast_speed: float
+) -> float:
+    """A ``pass_time`` from the agents' bodies rather than their boxes (metres, m/s, result in seconds).
+
+    The vehicle's body covers the pedestrian's path for ``(vehicle_length + pedestrian_size) /
+    vehicle_fast_speed``, centred on the moment its centre reaches the conflict point; the
+    pedestrian's covers the vehicle's path for ``(vehicle_width + pedestrian_size) /
+    pedestrian_fast_speed``. The two windows overlap, so the bodies can touch, when the arrival
+    times differ by less than half the sum of the two.
+    """
+    for name, value in (("vehicle_length", vehicle_length), ("vehicle_width", vehicle_width), ("pedestrian_size", pedestrian_size),
+                        ("vehicle_fast_speed", vehicle_fast_speed), ("pedestrian_fast_speed", pedestrian_fast_speed)):
+        _require_positive(name, value)
+    return ((vehicle_length + pedestrian_size) / vehicle_fast_speed + (vehicle_width + pedestrian_size) / pedestrian_fast_speed) / 2

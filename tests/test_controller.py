@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from chicken_traffic import ChickenController, ChickenInputError, solve
+from chicken_traffic import ChickenController, ChickenInputError, agent_controllers, body_pass_time, solve
 from chicken_traffic.solver import X, Y
 
 STRAIGHT = [(0.0, 0.0), (10.0, 0.0)]
@@ -238,3 +238,27 @@ def test_realistic_inputs_always_decide_within_the_invariants(vehicle, path, ped
     check_decision(d)
     if d.interesting:
         assert abs(d.vehicle_time - d.pedestrian_time) < 0.5 and d.game_boxes >= 2
+
+
+def test_agents_with_own_beliefs_each_play_their_symmetric_game():
+    vehicle, pedestrian = agent_controllers(100.0, 3.0, vehicle_seed=1, pedestrian_seed=2)
+    by_vehicle, by_pedestrian = (c.decide_distances([1.2], [2.4]) for c in (vehicle, pedestrian))
+    n = int(by_vehicle.game_boxes[0])
+    assert by_vehicle.vehicle_yield_prob[0] == pytest.approx(solve(100.0, size=n + 1).yield_prob[n, n, X])
+    assert by_pedestrian.pedestrian_yield_prob[0] == pytest.approx(solve(3.0, size=n + 1).yield_prob[n, n, Y])
+    assert (vehicle.config.role, pedestrian.config.role) == ("vehicle", "pedestrian")
+
+
+def test_agents_with_shared_beliefs_play_one_asymmetric_game():
+    vehicle, pedestrian = agent_controllers(100.0, 3.0, beliefs="shared")
+    assert vehicle.config.penalties == pedestrian.config.penalties == (3.0, 100.0)
+    with pytest.raises(ChickenInputError, match="beliefs"):
+        agent_controllers(100.0, 3.0, beliefs="telepathic")
+
+
+def test_body_pass_time_is_half_the_two_occupancy_windows():
+    # a 4.5 m x 1.8 m car at 13.89 m/s, a 0.48 m person at 1.3 m/s
+    expected = ((4.5 + 0.48) / 13.89 + (1.8 + 0.48) / 1.3) / 2
+    assert body_pass_time(4.5, 1.8, 0.48, 13.89, 1.3) == pytest.approx(expected)
+    with pytest.raises(ChickenInputError, match="vehicle_fast_speed"):
+        body_pass_time(4.5, 1.8, 0.48, 0.0, 1.3)

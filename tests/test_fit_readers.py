@@ -201,7 +201,8 @@ def test_fits_the_decisions_of_the_sumo_openpodcar_scenario(tmp_path):
 
     scenario = Path(__file__).resolve().parents[1] / "scenarios" / "openpodcar.toml"
     out = tmp_path / "sumo"
-    assert main(["simulate", str(scenario), "--duration", "3600", "--seed", "0", "--out", str(out), "--quiet"]) == 0
+    # 240 trials: enough interesting states for the fit to see the pedestrians' configured 3 s
+    assert main(["simulate", str(scenario), "--duration", "14400", "--seed", "0", "--out", str(out), "--quiet"]) == 0
     with (out / "decisions.csv").open() as handle:
         rows = list(csv.DictReader(handle))
     observations = read_observations(out / "decisions.csv")
@@ -211,6 +212,9 @@ def test_fits_the_decisions_of_the_sumo_openpodcar_scenario(tmp_path):
     assert main(["fit", str(out / "decisions.csv"), "--out", str(tmp_path / "fit"), "--no-plots"]) == 0
     report = json.loads((tmp_path / "fit" / "report.json").read_text())
     assert report["filter_counts"]["recorded"] == len(rows) and report["n_observations"] > 0
+    # the pedestrians play their own 3 s game (beliefs "own"): the fit finds it back
+    low, high = report["u_crash_ci95"]
+    assert report["status"] == "fitted" and low < 3.0 < high
 
 
 def test_crossings_of_different_files_stay_apart(played, tmp_path):

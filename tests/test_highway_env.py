@@ -128,8 +128,9 @@ def test_crash_with_a_pedestrian_costs_the_vehicle_penalty_and_ends_the_episode(
     assert all(r == -1.0 for _, r, _ in trace[1:-1])
 
 
-def test_game_state_is_the_core_decision_for_the_nearest_pedestrian():
-    env = make(pedestrians_count=1, pedestrian_arrival_spread=0.0, pedestrian_rate=0.0, vehicles_count=0)
+@pytest.mark.parametrize("beliefs", ["own", "shared"])
+def test_game_state_is_the_core_decision_for_the_nearest_pedestrian(beliefs):
+    env = make(pedestrians_count=1, pedestrian_arrival_spread=0.0, pedestrian_rate=0.0, vehicles_count=0, beliefs=beliefs)
     obs, info = env.reset(seed=5)
     game = obs["game"]
     decision = info["game"]
@@ -138,9 +139,12 @@ def test_game_state_is_the_core_decision_for_the_nearest_pedestrian():
     assert decision["pedestrian_boxes"] == math.floor(decision["pedestrian_distance"] / 0.7)  # 1.4 m/s: 0.7 m boxes
     n = int(game[GAME["game_boxes"]])
     assert n == max(min(decision["vehicle_boxes"], decision["pedestrian_boxes"]), 2)
-    table = solve((3.0, 100.0), size=n + 1).yield_prob  # (pedestrian, vehicle) penalties
-    assert game[GAME["vehicle_yield_prob"]] == pytest.approx(table[n, n, X], rel=1e-6)
-    assert game[GAME["pedestrian_yield_prob"]] == pytest.approx(table[n, n, Y], rel=1e-6)
+    if beliefs == "own":  # each its own symmetric game: vehicles 100 s, pedestrians 3 s
+        vehicle_table, pedestrian_table = solve(100.0, size=n + 1).yield_prob, solve(3.0, size=n + 1).yield_prob
+    else:  # one game, (pedestrian, vehicle) penalties
+        vehicle_table = pedestrian_table = solve((3.0, 100.0), size=n + 1).yield_prob
+    assert game[GAME["vehicle_yield_prob"]] == pytest.approx(vehicle_table[n, n, X], rel=1e-6)
+    assert game[GAME["pedestrian_yield_prob"]] == pytest.approx(pedestrian_table[n, n, Y], rel=1e-6)
     pedestrian = env.unwrapped.road.pedestrians[0]
     assert decision["pedestrian_distance"] == pytest.approx(abs(pedestrian.position[1]))  # the ego's lane is y = 0
 

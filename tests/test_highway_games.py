@@ -5,7 +5,7 @@ import pytest
 
 from chicken_traffic.highway.games import GAME_FEATURES, CrosswalkGames, conflict_distances, game_state, most_urgent
 
-SETTINGS = {"u_crash": 100.0, "pedestrian_u_crash": 3.0, "vehicle_fast_speed": 10.0, "pedestrian_fast_speed": 1.4,
+SETTINGS = {"vehicle_u_crash": 100.0, "pedestrian_u_crash": 3.0, "vehicle_fast_speed": 10.0, "pedestrian_fast_speed": 1.4,
             "vehicle_box": 5.0, "pedestrian_box": 0.7, "pass_time": 1.29}
 
 

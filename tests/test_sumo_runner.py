@@ -61,7 +61,8 @@ def trial(tmp_path, speed, start, delay, box):
 @pytest.fixture(scope="module")
 def pod_runs(tmp_path_factory):
     out = tmp_path_factory.mktemp("pod")
-    scenario = load_scenario(SCENARIOS / "openpodcar.toml")
+    # 80 trials: pedestrians with the fitted 3 s rarely yield, and the SLOW steps need a sample
+    scenario = load_scenario(SCENARIOS / "openpodcar.toml").with_overrides(duration_s=4800.0)
     return {pedestrians: (simulate(scenario, "chicken", pedestrians, out / pedestrians, progress=False), out / pedestrians)
             for pedestrians in ("assertive", "chicken")}
 

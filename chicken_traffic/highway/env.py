@@ -29,6 +29,7 @@ from highway_env.envs.common.observation import observation_factory
 from highway_env.vehicle.graphics import VehicleGraphics
 from highway_env.vehicle.kinematics import Vehicle
 
+from chicken_traffic.controller import BELIEFS, body_pass_time
 from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.highway.action import ChickenAction
 from chicken_traffic.highway.games import CrosswalkGames, Games, conflict_distances, game_state
@@ -56,14 +57,14 @@ def pass_time(config: dict) -> float:
     """
     if config["pass_time"] is not None:
         return config["pass_time"]
-    return ((Vehicle.LENGTH + Pedestrian.LENGTH) / config["vehicle_fast_speed"]
-            + (Vehicle.WIDTH + Pedestrian.WIDTH) / config["pedestrian_fast_speed"]) / 2
+    return body_pass_time(Vehicle.LENGTH, Vehicle.WIDTH, Pedestrian.LENGTH, config["vehicle_fast_speed"], config["pedestrian_fast_speed"])
 
 
 def controller_settings(config: dict) -> dict[str, Any]:
     """The core controller's settings (ControllerConfig keywords) that this configuration implies."""
     return {
-        "u_crash": config["vehicle_u_crash"], "pedestrian_u_crash": config["pedestrian_u_crash"], "u_time": config["u_time"],
+        "vehicle_u_crash": config["vehicle_u_crash"], "pedestrian_u_crash": config["pedestrian_u_crash"],
+        "beliefs": config["beliefs"], "u_time": config["u_time"],
         "vehicle_fast_speed": config["vehicle_fast_speed"], "pedestrian_fast_speed": config["pedestrian_fast_speed"],
         "vehicle_box": _box(config, "vehicle"), "pedestrian_box": _box(config, "pedestrian"),
         "pass_time": pass_time(config), "slow_multiplier": config["slow_multiplier"], "max_boxes": config["max_boxes"],
@@ -99,6 +100,7 @@ def check_config(config: dict) -> None:
     require(is_range("ego_distance", 0) and config["ego_distance"][1] < config["crosswalk_x"], "ego_distance",
             f"[min, max] with 0 <= min <= max < crosswalk_x = {config['crosswalk_x']}")
     require(is_range("pedestrian_kerb_distance", 0), "pedestrian_kerb_distance", "[min, max] metres with 0 <= min <= max")
+    require(config["beliefs"] in BELIEFS, "beliefs", " or ".join(repr(b) for b in BELIEFS))
 
 
 class CrosswalkEnv(AbstractEnv):
@@ -135,6 +137,7 @@ class CrosswalkEnv(AbstractEnv):
             "slow_multiplier": 0.5, "max_boxes": 2000,
             "vehicle_u_crash": 100.0,  # [s] the vehicles' (and the ego's) crash penalty: the pod's
             "pedestrian_u_crash": 3.0,  # [s] the pedestrians' penalty: the paper's fit
+            "beliefs": "own",  # each plays the symmetric game with its own penalty; "shared": both known
             "u_time": 1.0,  # cost of a tick
             # rendering
             "screen_width": 900, "screen_height": 260, "scaling": 6.5, "centering_position": [0.25, 0.5],

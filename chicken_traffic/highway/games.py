@@ -11,12 +11,12 @@ closest arrival times. An agent without an interesting conflict goes FAST.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
-from chicken_traffic.controller import BatchDecision, ChickenController, Decision
+from chicken_traffic.controller import BatchDecision, Decision, agent_controllers
 
 GAME_FEATURES = ("conflict", "interesting", "vehicle_boxes", "pedestrian_boxes", "game_boxes", "vehicle_yield_prob", "pedestrian_yield_prob")
 """The game-state vector of the ego's nearest conflict, in this order (see :func:`game_state`)."""
@@ -59,10 +59,10 @@ def _multipliers(decisions: BatchDecision, chosen: np.ndarray) -> np.ndarray:
 class CrosswalkGames:
     """Two core controllers (vehicles' and pedestrians' draws) with the environment's settings."""
 
-    def __init__(self, seed: int, **settings: Any) -> None:
+    def __init__(self, seed: int, vehicle_u_crash: float, pedestrian_u_crash: float, beliefs: str = "own", **settings: Any) -> None:
         seeds = np.random.SeedSequence(seed).generate_state(2)
-        self.vehicles = ChickenController(role="vehicle", seed=int(seeds[0]), **settings)
-        self.pedestrians = ChickenController(role="pedestrian", seed=int(seeds[1]), **settings)
+        self.vehicles, self.pedestrians = agent_controllers(
+            vehicle_u_crash, pedestrian_u_crash, beliefs=beliefs, vehicle_seed=int(seeds[0]), pedestrian_seed=int(seeds[1]), **settings)
 
     def play(self, vehicle_distance: np.ndarray, pedestrian_distance: np.ndarray, ego_index: int | None) -> Games:
         """Decide every agent's action for the next period from the (V, P) conflict distances."""
@@ -79,18 +79,22 @@ class CrosswalkGames:
         vehicle_choice = most_urgent(owner_v, interesting, urgency, count_v)
         pedestrian_choice = most_urgent(owner_p, interesting, urgency, count_p)
         return Games(_multipliers(by_vehicle, vehicle_choice), _multipliers(by_pedestrian, pedestrian_choice),
-                     self._ego(by_vehicle, owner_v, vehicle_choice, gap, ego_index))
+                     self._ego(by_vehicle, by_pedestrian, owner_v, vehicle_choice, gap, ego_index))
 
     @staticmethod
-    def _ego(decisions: BatchDecision, owner_v: np.ndarray, vehicle_choice: np.ndarray, gap: np.ndarray, ego_index: int | None) -> Decision | None:
-        """The ego's game, else its conflict closest to being one (smallest arrival gap), else None."""
+    def _ego(by_vehicle: BatchDecision, by_pedestrian: BatchDecision, owner_v: np.ndarray, vehicle_choice: np.ndarray,
+             gap: np.ndarray, ego_index: int | None) -> Decision | None:
+        """The ego's game, else its conflict closest to being one (smallest arrival gap), else None;
+        with each agent's own yield probability (the two games differ with beliefs = "own")."""
         if ego_index is None:
             return None
         pair = vehicle_choice[ego_index]
         if pair < 0:
-            conflicts = (owner_v == ego_index) & np.isfinite(decisions.vehicle_distance)
+            conflicts = (owner_v == ego_index) & np.isfinite(by_vehicle.vehicle_distance)
             pair = most_urgent(owner_v, conflicts, (gap,), len(vehicle_choice))[ego_index]
-        return None if pair < 0 else decisions[int(pair)]
+        if pair < 0:
+            return None
+        return replace(by_vehicle[int(pair)], pedestrian_yield_prob=by_pedestrian[int(pair)].pedestrian_yield_prob)
 
 
 def game_state(decision: Decision | None, max_boxes: int) -> np.ndarray:

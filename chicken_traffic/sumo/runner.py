@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from chicken_traffic.controller import FAST, SLOW, ChickenController
+from chicken_traffic.controller import FAST, SLOW, ChickenController, agent_controllers
 from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.sumo import backend, demand, metrics, policies
 from chicken_traffic.sumo.conflicts import ConflictMap, build_conflict_map
@@ -42,14 +42,14 @@ SHOWN_SLOW_FRACTION = 0.75
 def controllers(scenario: Scenario) -> tuple[ChickenController, ChickenController]:
     """The vehicle-role and pedestrian-role controllers, seeded from the scenario seed."""
     vehicle_seed, pedestrian_seed, _ = (int(s.generate_state(1)[0]) for s in np.random.SeedSequence(scenario["seed"]).spawn(3))
-    settings = {
-        "u_crash": scenario["penalties"]["vehicle_s"], "pedestrian_u_crash": scenario["penalties"]["pedestrian_s"],
-        "vehicle_fast_speed": scenario["vehicles"]["speed_mps"], "pedestrian_fast_speed": scenario["pedestrians"]["speed_mps"],
-        "vehicle_box": scenario["boxes"]["vehicle_m"], "pedestrian_box": scenario["boxes"]["pedestrian_m"],
-        "pass_time": pass_time(scenario.config),
-    }
-    return (ChickenController(**settings, role="vehicle", seed=vehicle_seed),
-            ChickenController(**settings, role="pedestrian", seed=pedestrian_seed))
+    penalties = scenario["penalties"]
+    return agent_controllers(
+        penalties["vehicle_s"], penalties["pedestrian_s"], beliefs=penalties["beliefs"],
+        vehicle_seed=vehicle_seed, pedestrian_seed=pedestrian_seed,
+        vehicle_fast_speed=scenario["vehicles"]["speed_mps"], pedestrian_fast_speed=scenario["pedestrians"]["speed_mps"],
+        vehicle_box=scenario["boxes"]["vehicle_m"], pedestrian_box=scenario["boxes"]["pedestrian_m"],
+        pass_time=pass_time(scenario.config),
+    )
 
 
 def sumo_command(net: Path, routes: Path, out_dir: Path, scenario: Scenario, gui: bool) -> list[str]:
@@ -237,7 +237,8 @@ class Run:
         live_list, interesting = live.tolist(), vd.interesting.tolist()
         vehicle_speed, person_speed = pairs["vehicle_speed"].tolist(), pairs["person_speed"].tolist()
         numbers = [vd.vehicle_boxes.tolist(), vd.pedestrian_boxes.tolist(), vd.game_boxes.tolist(), vd.reason.tolist(),
-                   _texts(vd.vehicle_yield_prob), _texts(vd.pedestrian_yield_prob), _texts(vehicle_command), _texts(pedestrian_command)]
+                   # each agent's own yield probability: they differ between the two games with beliefs = "own"
+                   _texts(vd.vehicle_yield_prob), _texts(pd.pedestrian_yield_prob), _texts(vehicle_command), _texts(pedestrian_command)]
         time_text = f"{now:g}"
         seen = set()
         for i, key in enumerate(zip(pairs["vehicle"].tolist(), pairs["person"].tolist(), pairs["crossing"].tolist())):

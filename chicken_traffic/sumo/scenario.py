@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from chicken_traffic.controller import BELIEFS, body_pass_time
 from chicken_traffic.errors import ChickenInputError
 
 VEHICLE_POLICIES = ("chicken", "sumo-default", "always-yield", "never-yield")
@@ -61,7 +62,9 @@ def default_config() -> dict[str, Any]:
             "paired": False,  # trials: each pedestrian departs with a vehicle, after start_delay_s
             "start_delay_s": [0.0, 0.0],
         },
-        "penalties": {"vehicle_s": 100.0, "pedestrian_s": 3.0},
+        # "own": each agent plays the symmetric game with its own penalty (as the pod and the paper's
+        # fit); "shared": both play the asymmetric game knowing both (chicken_traffic.agent_controllers)
+        "penalties": {"vehicle_s": 100.0, "pedestrian_s": 3.0, "beliefs": "own"},
         "boxes": {"vehicle_m": 7.0, "pedestrian_m": 0.65},
     }
 
@@ -69,15 +72,13 @@ def default_config() -> dict[str, Any]:
 def pass_time(config: dict[str, Any]) -> float | None:
     """The controller's ``pass_time`` for a scenario (None: the controller's box-based default).
 
-    "bodies": the pedestrian crosses the vehicle's half width plus its own half width, and the
-    vehicle drives its length plus that half width, both at FAST.
+    "bodies": :func:`chicken_traffic.body_pass_time` of the vehicle's and the pedestrian's bodies.
     """
     v, p = config["vehicles"], config["pedestrians"]
     if config["pass_time_s"] == "boxes":
         return None
     if config["pass_time_s"] == "bodies":
-        radius = p["width_m"] / 2
-        return (v["width_m"] / 2 + radius) / p["speed_mps"] + (v["length_m"] + radius) / v["speed_mps"]
+        return body_pass_time(v["length_m"], v["width_m"], p["width_m"], v["speed_mps"], p["speed_mps"])
     return float(config["pass_time_s"])
 
 
@@ -201,6 +202,7 @@ def validate(config: dict[str, Any]) -> dict[str, Any]:
         raise ChickenInputError(f"scenario key 'pedestrians.paired' must be true or false, got {ped['paired']!r}")
     if ped["paired"] and ped["demand"] != "routes":
         raise ChickenInputError("scenario key 'pedestrians.paired' needs pedestrians.demand = 'routes'")
+    _choice("penalties.beliefs", c["penalties"]["beliefs"], BELIEFS)
     for table, keys in (("penalties", ("vehicle_s", "pedestrian_s")), ("boxes", ("vehicle_m", "pedestrian_m"))):
         for key in keys:
             c[table][key] = _number(f"{table}.{key}", c[table][key], 0.0, 1e7, low_open=True)
