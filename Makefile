@@ -28,8 +28,9 @@ run: $(VENV)/.installed-run
 test: $(VENV)/.installed-test
 	$(BIN)/python -m pytest
 
+# Speed against in-run baselines, printed as ratios (the README's benchmark tables).
 bench: $(VENV)/.installed-test
-	$(BIN)/python benchmarks/bench_solver.py
+	for script in benchmarks/bench_*.py; do echo "== $$script"; $(BIN)/python $$script || exit 1; done
 
 clean:
 	rm -rf $(VENV) results .pytest_cache .hypothesis
