@@ -26,6 +26,7 @@ def best_of(repeats: int, function, *args) -> float:
 
 def main() -> None:
     rows = []
+    reference_solve(100.0, 4)  # import nashpy (and scipy) outside the timings
     for size in (30, 40):
         reference = best_of(1, reference_solve, 100.0, size)
         fast = best_of(20, solve_table, 100.0, size)
