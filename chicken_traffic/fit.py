@@ -754,9 +754,9 @@ def write_json(path: Path, data: Mapping[str, Any]) -> None:
 def plot_fit(result: FitResult, table: list[dict[str, float]], out_dir: Path, pedestrian_box: float = 0.2) -> list[Path]:
     """Fig. 7 (empirical yield probability per distance, 1-sd Beta band, best fit dashed,
     candidates dotted) and Fig. 8 (reach without yield, empirical against model), PNG + SVG."""
-    from chicken_traffic.plotting import _pyplot, save_figure
+    from chicken_traffic.plotting import pyplot, save_figure, style_distance_axes
 
-    plt = _pyplot()
+    plt = pyplot()
     distance = np.array([row["distance_m"] for row in table])
     boxes = np.array([row["boxes"] for row in table])
     near_to_far = np.arange(2, int(boxes.max()) + 1)
@@ -770,25 +770,15 @@ def plot_fit(result: FitResult, table: list[dict[str, float]], out_dir: Path, pe
     for u in result.candidates:
         axes.plot(near_to_far * pedestrian_box, diagonal_yield_prob(u, near_to_far), linestyle=":", linewidth=1, label=f"{u:g} s")
     axes.plot(near_to_far * pedestrian_box, diagonal_yield_prob(result.u_crash_mle, near_to_far), linestyle="--", color="tab:red", label=best_label)
-    _style(axes, "P(pedestrian yields)", f"Yield probability per distance (n = {result.n_observations})")
+    style_distance_axes(axes, "P(pedestrian yields)", f"Yield probability per distance (n = {result.n_observations})", "x-small")
     written += save_figure(figure, out_dir / "fig7_yield_probability")
 
     figure, axes = plt.subplots(figsize=(6.4, 4.2))
     axes.plot(distance, [row["reach_without_yield"] for row in table], color="black", marker=".", label="empirical")
     axes.plot(distance, [row["model_reach_without_yield"] for row in table], linestyle="--", color="tab:red", label=best_label)
-    _style(axes, "P(reached without yielding)", "Reaching each distance without yielding (car not yielding)")
+    style_distance_axes(axes, "P(reached without yielding)", "Reaching each distance without yielding (car not yielding)", "x-small")
     written += save_figure(figure, out_dir / "fig8_reach_without_yield")
     return written
-
-
-def _style(axes: Any, ylabel: str, title: str) -> None:
-    axes.set_xlabel("pedestrian distance to conflict point (m)")
-    axes.set_ylabel(ylabel)
-    axes.set_ylim(-0.02, 1.02)
-    axes.invert_xaxis()
-    axes.set_title(title)
-    axes.grid(alpha=0.3)
-    axes.legend(fontsize="x-small", ncol=2)
 
 
 def fit_observations(observations: Observations, config: Mapping[str, Any] | None = None,

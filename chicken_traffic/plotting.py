@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 
 
-def _pyplot():
+def pyplot():
+    """matplotlib.pyplot on the headless Agg backend."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -24,13 +25,13 @@ def save_figure(figure, out_stem: Path) -> list[Path]:
         path = out_stem.with_suffix(suffix)
         figure.savefig(path, dpi=150, bbox_inches="tight")
         written.append(path)
-    _pyplot().close(figure)
+    pyplot().close(figure)
     return written
 
 
 def plot_model_curves(curves: Mapping[float, Mapping[str, np.ndarray]], out_dir: Path) -> list[Path]:
     """The model lines of Fig. 7 (yield probability by distance) and Fig. 8 (reach without yield)."""
-    plt = _pyplot()
+    plt = pyplot()
     written = []
     for key, ylabel, title, stem in (
         ("yield_prob", "P(pedestrian yields)", "Model yield probability (Fig. 7 model lines)", "yield_probability"),
@@ -39,12 +40,17 @@ def plot_model_curves(curves: Mapping[float, Mapping[str, np.ndarray]], out_dir:
         figure, axes = plt.subplots(figsize=(6.4, 4.0))
         for u_crash, curve in curves.items():
             axes.plot(curve["distance_m"], curve[key], marker=".", label=f"$U_{{crash}}$ = {u_crash:g} s")
-        axes.set_xlabel("pedestrian distance to conflict point (m)")
-        axes.set_ylabel(ylabel)
-        axes.set_ylim(-0.02, 1.02)
-        axes.invert_xaxis()
-        axes.set_title(title)
-        axes.grid(alpha=0.3)
-        axes.legend(fontsize="small")
+        style_distance_axes(axes, ylabel, title)
         written += save_figure(figure, out_dir / stem)
     return written
+
+
+def style_distance_axes(axes, ylabel: str, title: str, legend_size: str = "small") -> None:
+    """A probability against the pedestrian's distance, the conflict point on the right (as the paper)."""
+    axes.set_xlabel("pedestrian distance to conflict point (m)")
+    axes.set_ylabel(ylabel)
+    axes.set_ylim(-0.02, 1.02)
+    axes.invert_xaxis()
+    axes.set_title(title)
+    axes.grid(alpha=0.3)
+    axes.legend(fontsize=legend_size, ncol=2 if legend_size == "x-small" else 1)

@@ -103,9 +103,9 @@ def write_results(out: Path, rows: list[dict], summary: list[dict], complete: bo
 
 
 def plot_summary(summary: list[dict], out_stem: Path, complete: bool) -> None:
-    from chicken_traffic.plotting import _pyplot, save_figure
+    from chicken_traffic.plotting import pyplot, save_figure
 
-    plt = _pyplot()
+    plt = pyplot()
     figure, axes = plt.subplots(1, 3, figsize=(10, 3.2))
     names = [s["policy"] for s in summary]
     for ax, key, label in zip(axes, ("mean_return", "mean_delay_s", "crash_rate"), ("mean return (s)", "mean delay (s)", "crash rate"), strict=True):

@@ -46,9 +46,9 @@ def _write_outputs(report, out: Path) -> list[Path]:
         writer = csv.DictWriter(handle, fieldnames=list(report.rows[0]) if report.rows else ["time_s"])
         writer.writeheader()
         writer.writerows(report.rows)
-    from chicken_traffic.plotting import _pyplot, save_figure
+    from chicken_traffic.plotting import pyplot, save_figure
 
-    plt = _pyplot()
+    plt = pyplot()
     figure, (probs, actions) = plt.subplots(2, 1, figsize=(7.0, 4.8), sharex=True)
     start = report.rows[0]["time_s"] if report.rows else 0.0
     times = [row["time_s"] - start for row in report.rows]

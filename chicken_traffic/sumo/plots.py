@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from chicken_traffic.plotting import _pyplot, save_figure
+from chicken_traffic.plotting import pyplot, save_figure
 
 METRICS = [
     ("vehicle_mean_delay_s", "vehicle delay (s)"),
@@ -32,7 +32,7 @@ def _panel(axes, rows: list[dict[str, Any]], pedestrian_policy: str, metric: str
 def plot_comparison(rows: list[dict[str, Any]], out_dir: Path, scenario: str) -> list[Path]:
     """``comparison``: every metric against pedestrian demand, one column per pedestrian policy;
     ``vehicle_delay``: the Freezing Robot Problem on its own (vehicle delay against demand)."""
-    plt = _pyplot()
+    plt = pyplot()
     pedestrian_policies = sorted({r["pedestrian_policy"] for r in rows})
     written = []
     figure, grid = plt.subplots(len(METRICS), len(pedestrian_policies), figsize=(4.2 * len(pedestrian_policies), 2.6 * len(METRICS)),
