@@ -30,6 +30,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="pedestrian demands to sweep, per hour (per route for route demand; default: the scenario's)")
     parser.add_argument("--duration", type=float, metavar="SECONDS", help="simulated seconds per run (default: the scenario's)")
     parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1), help="parallel runs (default: up to 2)")
+    parser.add_argument("--dask", metavar="ADDRESS",
+                        help="run on a Dask cluster: a scheduler address (tcp://host:8786; workers with one thread each "
+                        "and --out on a shared file system) or 'local' (a LocalCluster of --jobs workers on this machine)")
     parser.add_argument("--out", type=Path, default=Path("results/compare"), help="output directory (default results/compare)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(func=run)
@@ -52,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
     pedestrians = args.pedestrians or [scenario["pedestrians"]["policy"]]
     args.out.mkdir(parents=True, exist_ok=True)
     summaries, complete = study.run_matrix(scenario, args.policies, pedestrians, args.seeds, demands, args.out,
-                                           jobs=args.jobs, progress=not args.quiet)
+                                           jobs=args.jobs, progress=not args.quiet, dask=args.dask)
     rows = study.aggregate(summaries)
     study.write_table(rows, args.out / "comparison.csv")
     (args.out / "summaries.json").write_text(json.dumps({"complete": complete, "runs": summaries}, indent=2) + "\n")

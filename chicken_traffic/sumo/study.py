@@ -1,19 +1,23 @@
 """Comparisons: one scenario under every combination of policies, pedestrian demands and seeds.
 
-Runs go to separate processes (libsumo is one simulation per process); results are averaged over
-seeds into one row per (pedestrian policy, pedestrian demand, vehicle policy).
+Runs go to separate processes (libsumo is one simulation per process), on this machine or on a
+Dask cluster; results are averaged over seeds into one row per (pedestrian policy, pedestrian
+demand, vehicle policy).
 """
 
 from __future__ import annotations
 
 import csv
 import json
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Iterator
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.sumo.scenario import Scenario
 
 TABLE_COLUMNS = [
@@ -46,9 +50,41 @@ def _one_run(scenario: Scenario, policy: str, pedestrian_policy: str, out_dir: P
         return json.loads((out_dir / "summary.json").read_text()) if (out_dir / "summary.json").exists() else {}
 
 
+@contextmanager
+def run_executor(jobs: int, dask: str | None = None) -> Iterator[Executor]:
+    """Where the runs go: ``jobs`` local processes, or a Dask cluster.
+
+    ``dask``: a scheduler address (``tcp://host:8786``; its workers need one thread each, since
+    libsumo runs one simulation per process, and the output directory on a shared file system),
+    or ``"local"``: a LocalCluster of ``jobs`` single-threaded worker processes on loopback.
+    """
+    if dask is None:
+        with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
+            yield pool
+        return
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise ChickenInputError("--dask needs Dask: pip install 'chicken-traffic[dask]'") from None
+
+    cluster = None
+    if dask == "local":
+        cluster = LocalCluster(n_workers=max(1, jobs), threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address=None)
+    try:
+        # an address that does not answer fails after Dask's distributed.comm.timeouts.connect
+        with Client(cluster if cluster is not None else dask) as client:
+            yield client.get_executor(pure=False)
+    finally:
+        if cluster is not None:
+            cluster.close()
+
+
 def run_matrix(scenario: Scenario, policies: list[str], pedestrian_policies: list[str], seeds: list[int],
-               demands: list[float], out_dir: Path, jobs: int = 2, progress: bool = True) -> tuple[list[dict[str, Any]], bool]:
-    """Run every combination; returns the summaries of the finished runs and whether all finished."""
+               demands: list[float], out_dir: Path, jobs: int = 2, progress: bool = True,
+               dask: str | None = None) -> tuple[list[dict[str, Any]], bool]:
+    """Run every combination (see :func:`run_executor` for ``jobs`` and ``dask``); returns the
+    summaries of the finished runs and whether all finished."""
     from tqdm import tqdm
 
     tasks = []
@@ -60,8 +96,8 @@ def run_matrix(scenario: Scenario, policies: list[str], pedestrian_policies: lis
                     tasks.append((variant, policy, pedestrian_policy, out_dir / "runs" / run_name(policy, pedestrian_policy, demand, seed)))
     summaries: list[dict[str, Any]] = []
     complete = True
-    with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool, tqdm(total=len(tasks), unit="run", disable=not progress,
-                                                                       desc=f"compare {scenario.name}") as bar:
+    with run_executor(jobs, dask) as pool, tqdm(total=len(tasks), unit="run", disable=not progress,
+                                                desc=f"compare {scenario.name}") as bar:
         futures = [pool.submit(_one_run, *task) for task in tasks]
         try:
             for future in as_completed(futures):
