@@ -4,11 +4,7 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import signal
-import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -32,6 +28,8 @@ from chicken_traffic.fit import (
     observations_from_columns,
     read_observations,
 )
+
+from interrupt import interrupt_when_stderr_shows
 
 
 def model_draws(u_crash: float, count: int, seed: int, far: int = 25) -> tuple[np.ndarray, np.ndarray]:
@@ -252,20 +250,7 @@ def test_ctrl_c_during_the_fit_leaves_an_incomplete_report_with_the_filter_count
     data.write_text("subject,crossing,time_s,pedestrian_boxes,pedestrian_action,interesting\n"
                     + "".join(f"s,{i},0,{n},{'SLOW' if rng.random() < 0.3 else 'FAST'},1\n" for i, n in enumerate(rng.integers(2, 2001, 300))))
     command = [sys.executable, "-m", "chicken_traffic.cli", "fit", str(data), "--out", str(tmp_path / "fit"), "--skip-first-m", "0"]
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    os.set_blocking(process.stderr.fileno(), False)
-    err = b""
-    try:
-        deadline = time.monotonic() + 60
-        while b"likelihood grid" not in err and time.monotonic() < deadline:
-            err += process.stderr.read() or b""
-            time.sleep(0.05)
-        process.send_signal(signal.SIGINT)
-        os.set_blocking(process.stderr.fileno(), True)
-        err += process.communicate(timeout=60)[1]
-    finally:
-        if process.poll() is None:
-            process.kill()
-    assert process.returncode == 130, err.decode()
+    returncode, err = interrupt_when_stderr_shows(command, b"likelihood grid")  # the progress bar: the loop runs
+    assert returncode == 130, err.decode()
     report = json.loads((tmp_path / "fit" / "report.json").read_text())
     assert report["complete"] is False and report["filter_counts"]["kept"] == 300

@@ -3,11 +3,7 @@
 from __future__ import annotations
 
 import json
-import os
-import signal
-import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -16,6 +12,8 @@ from chicken_traffic.cli import main
 from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.experiment import collect_rows, simulate, summarise
 from chicken_traffic.fit import read_observations
+
+from interrupt import interrupt_when_stderr_shows
 
 SMALL = {"subjects": 6, "crossings": 8, "seed": 1}
 
@@ -118,22 +116,8 @@ def test_synth_bad_arguments_exit_2_with_one_line(tmp_path, monkeypatch, capsys,
 def test_ctrl_c_keeps_the_crossings_played_so_far(tmp_path):
     out = tmp_path / "long.csv"
     command = [sys.executable, "-m", "chicken_traffic.cli", "synth", "--subjects", "5", "--crossings", "100000", "--out", str(out)]
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    os.set_blocking(process.stderr.fileno(), False)
-    err = b""
-    try:
-        deadline = time.monotonic() + 60
-        while b"crossings:" not in err and time.monotonic() < deadline:  # the progress bar: the loop runs
-            err += process.stderr.read() or b""
-            time.sleep(0.05)
-        time.sleep(0.5)
-        process.send_signal(signal.SIGINT)
-        os.set_blocking(process.stderr.fileno(), True)
-        err += process.communicate(timeout=60)[1]
-    finally:
-        if process.poll() is None:
-            process.kill()
-    assert process.returncode == 130, err.decode()
+    returncode, err = interrupt_when_stderr_shows(command, b"crossings:", settle_s=0.5)  # the progress bar: the loop runs
+    assert returncode == 130, err.decode()
     summary = json.loads(out.with_suffix(".summary.json").read_text())
     assert summary["complete"] is False and summary["crossings_played"] > 0
     assert len(read_observations(out)) > 0 and b"incomplete" in err
