@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from chicken_traffic.controller import ChickenController
+from chicken_traffic.controller import ChickenController, agent_controllers
 from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.fit import filter_observations, observations_from_columns
 
@@ -122,8 +122,9 @@ def _crossings(cfg: Mapping[str, Any]) -> Iterator[Crossing]:
     rng = np.random.default_rng(cfg["seed"])
     seeds = rng.integers(2**32, size=2)
     shared = {key: cfg[key] for key in ("pedestrian_fast_speed", "vehicle_fast_speed", "pedestrian_box", "vehicle_box", "slow_multiplier")}
-    pedestrian = ChickenController(role="pedestrian", u_crash=cfg["u_crash"], seed=int(seeds[0]), **shared)
-    vehicle = ChickenController(role="vehicle", u_crash=cfg["vehicle_u_crash"], seed=int(seeds[1]), **shared)
+    # each plays the symmetric game with its own penalty, as the pod and the paper's fit
+    vehicle, pedestrian = agent_controllers(cfg["vehicle_u_crash"], cfg["u_crash"], beliefs="own",
+                                            vehicle_seed=int(seeds[1]), pedestrian_seed=int(seeds[0]), **shared)
     vehicle_start = np.full(cfg["subjects"], float(cfg["vehicle_start_m"]))
     for index in range(cfg["crossings"]):
         rows, arrival = _play_crossing(cfg, rng, pedestrian, vehicle, vehicle_start, index)
