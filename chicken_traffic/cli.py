@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import json
 import sys
 from collections.abc import Sequence
 from typing import NoReturn
@@ -17,6 +18,18 @@ COMMANDS = ["solve", "curve", "decide", "fit", "synth", "ros-bridge", "replay", 
 """Modules of :mod:`chicken_traffic.commands`, in ``--help`` order; each has ``register(subparsers)``."""
 
 EXIT_BAD_INPUT = 2
+
+
+def parse_setting(text: str) -> tuple[str, object]:
+    """``KEY=VALUE`` of a ``--set`` option: VALUE read as JSON (numbers, true/false, null, lists),
+    else kept as text for the settings' own validation to judge."""
+    key, separator, value = text.partition("=")
+    if not separator or not key:
+        raise ChickenInputError(f"expected KEY=VALUE, got {text!r}")
+    try:
+        return key, json.loads(value)
+    except json.JSONDecodeError:
+        return key, value
 
 
 class Parser(argparse.ArgumentParser):

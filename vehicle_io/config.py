@@ -8,12 +8,12 @@ Nested keys are written with dots on the command line (``topics.cmd_vel=/cmd_vel
 from __future__ import annotations
 
 import copy
-import json
 import math
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+from chicken_traffic.cli import parse_setting
 from chicken_traffic.controller import ChickenController
 from chicken_traffic.errors import ChickenInputError
 
@@ -113,13 +113,7 @@ def merge(base: dict[str, Any], update: dict[str, Any]) -> dict[str, Any]:
 
 def parse_override(text: str) -> dict[str, Any]:
     """``"a.b=VALUE"`` as ``{"a": {"b": VALUE}}``; VALUE is read as JSON, else kept as a string."""
-    key, separator, raw = text.partition("=")
-    if not separator or not key:
-        raise ChickenInputError(f"expected KEY=VALUE (e.g. controller.u_crash=3), got {text!r}")
-    try:
-        value: Any = json.loads(raw)
-    except json.JSONDecodeError:
-        value = raw
+    key, value = parse_setting(text)
     for part in reversed(key.split(".")):
         value = {part: value}
     return value

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from chicken_traffic.cli import parse_setting
 from chicken_traffic.controller import ChickenController, ControllerConfig
 from chicken_traffic.errors import ChickenInputError
 
@@ -15,16 +16,6 @@ def _point(text: str) -> tuple[float, float]:
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a point X,Y in metres, got {text!r}") from None
     return x, y
-
-
-def _setting(text: str) -> tuple[str, object]:
-    key, separator, value = text.partition("=")
-    if not separator:
-        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
-    try:
-        return key, json.loads(value)
-    except json.JSONDecodeError:
-        return key, value
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -41,13 +32,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--u-crash", type=float, default=100.0, help="the vehicle's crash penalty in seconds (default 100)")
     parser.add_argument("--pedestrian-u-crash", type=float, help="the pedestrian's penalty (default: the vehicle's)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the action draw (default 0)")
-    parser.add_argument("--set", type=_setting, action="append", default=[], metavar="KEY=VALUE",
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help=f"any other controller setting, e.g. pass_time=0.5; one of: {settings}")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    settings = dict(args.set)
+    settings = dict(parse_setting(text) for text in args.set)
     for key in ("u_crash", "pedestrian_u_crash", "seed"):
         if key in settings:
             raise ChickenInputError(f"set {key} with its own option --{key.replace('_', '-')}, not --set")

@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+from chicken_traffic.cli import parse_setting
 from chicken_traffic.errors import ChickenInputError
 
 
@@ -30,16 +31,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
-def _parse_setting(text: str) -> tuple[str, object]:
-    key, sep, value = text.partition("=")
-    if not sep:
-        raise ChickenInputError(f"--set needs KEY=VALUE, got {text!r}")
-    try:
-        return key, json.loads(value)
-    except json.JSONDecodeError:
-        raise ChickenInputError(f"--set {key}: {value!r} is not a number, list or true/false") from None
-
-
 def run(args: argparse.Namespace) -> int:
     from chicken_traffic import experiment
 
@@ -48,7 +39,9 @@ def run(args: argparse.Namespace) -> int:
     config = {"u_crash": args.u_crash, "vehicle_u_crash": args.vehicle_u_crash, "subjects": args.subjects,
               "crossings": args.crossings, "seed": args.seed}
     for text in args.set:
-        key, value = _parse_setting(text)
+        key, value = parse_setting(text)
+        if isinstance(value, str):  # every experiment setting is a number, a pair or a flag
+            raise ChickenInputError(f"--set {key}: {value!r} is not a number, list or true/false")
         config[key] = tuple(value) if isinstance(value, list) else value
     crossings, complete = [], True
     simulation = experiment.simulate(config)  # validates the settings before anything runs
