@@ -410,7 +410,7 @@ class ChickenController:
             positions, velocities = zip(*pedestrians)
         except (TypeError, ValueError):
             raise ChickenInputError("pedestrians must be a list of (position, velocity) pairs") from None
-        evaluated, interesting = self._geometry(vehicle_xy, [vehicle_path] * len(positions), positions, velocities)
+        evaluated, interesting = self._geometry(vehicle_xy, vehicle_path, positions, velocities)
         if len(interesting) == 0:
             reason = NOT_INTERESTING if np.isfinite(evaluated["vehicle_distance"]).any() else str(evaluated["reason"][0])
             return Decision.no_game(reason)
