@@ -76,3 +76,14 @@ def test_ctrl_c_keeps_what_was_collected(tmp_path):
         assert len(list(csv.DictReader(handle))) > 100
     with open(tmp_path / "interactions.csv") as handle:
         assert len(list(csv.DictReader(handle))) == summary["interactions"] > 0
+
+
+def test_simulate_without_decisions_writes_everything_else(tmp_path):
+    args = ["simulate", str(ROOT / "scenarios/crosswalk.toml"), "--policy", "chicken", "--duration", "60", "--quiet"]
+    assert main([*args, "--out", str(tmp_path / "with")]) == 0
+    assert main([*args, "--out", str(tmp_path / "with"), "--no-decisions"]) == 0  # again, into the same directory
+    assert main([*args, "--out", str(tmp_path / "full")]) == 0
+    assert not (tmp_path / "with" / "decisions.csv").exists()  # the first run's rows are not left behind
+    same = lambda name: (tmp_path / "with" / name).read_text() == (tmp_path / "full" / name).read_text()
+    assert same("interactions.csv") and same("agents.csv")  # not recording changes nothing else
+    assert len((tmp_path / "full" / "decisions.csv").read_text().splitlines()) > 10

@@ -54,3 +54,49 @@ def test_near_miss_needs_both_in_their_crash_boxes():
     assert not near(3.0, 3.0)  # pedestrian still on the kerb
     assert near(-2.0, 0.0, v=5.0)  # the car's body over the pedestrian's path
     assert not near(-6.0, 0.0)  # the car has left it
+
+
+# ttc-margin: Autoware's crosswalk pass judge with its documented defaults (scenario [ttc_margin]).
+def ttc_passes(dv, v, dp, p, stopped=0.0, **changes):
+    from chicken_traffic.sumo.scenario import default_config
+
+    settings = {**default_config()["ttc_margin"], **changes}
+    return bool(policies.ttc_margin_passes(np.array(dv), np.array(v), np.array(dp), np.array(p), np.array(stopped), settings))
+
+
+def test_ttc_margin_passes_first_only_with_the_full_margin():
+    # TTC = (50 - 3) / 13.89 = 3.3837 s; passing first needs TTV > 3.3837 + 4 + 0.5 = 7.8837 s,
+    # TTV = dp / max(1.3, 1.39): dp > 10.958 m
+    assert not ttc_passes(50.0, 13.89, 10.0, 1.3)  # TTV 7.19 s: too close in time, yield
+    assert not ttc_passes(50.0, 13.89, 10.95, 1.3)  # just inside the margin
+    assert ttc_passes(50.0, 13.89, 10.97, 1.3)  # just outside
+    assert not ttc_passes(50.0, 13.89, 10.97, 1.3, ego_pass_first_margin_s=5.0)  # the margin is a setting
+
+
+def test_ttc_margin_passes_later_counts_a_standing_vehicle_at_its_minimum_speed():
+    # TTC = (40 - 3) / max(0, 1.38) = 26.81 s; TTV = 1 / 1.39 = 0.72 s; 0.72 + 13.5 = 14.2 < 26.81
+    assert ttc_passes(40.0, 0.0, 1.0, 1.3)
+    # TTC = (20 - 3) / 1.38 = 12.32 s < 14.2 s: the pedestrian is not far enough ahead, yield
+    assert not ttc_passes(20.0, 0.0, 1.0, 1.3)
+
+
+def test_ttc_margin_ignores_a_standing_pedestrian_after_the_no_intention_timeout():
+    # vehicle 5 m away (TTC 1.45 s), pedestrian 3 m away standing: timeout interp(3, [1, 5], [1, 0]) = 0.5 s
+    assert not ttc_passes(5.0, 0.0, 3.0, 0.1, stopped=0.4)
+    assert ttc_passes(5.0, 0.0, 3.0, 0.1, stopped=0.5)
+    assert not ttc_passes(5.0, 0.0, 3.0, 0.3, stopped=60.0)  # walking (>= 0.25 m/s): never ignored
+    assert not ttc_passes(5.0, 0.0, 0.5, 0.1, stopped=0.9)  # closer than 1 m: the full 1 s
+    assert ttc_passes(5.0, 0.0, 0.5, 0.1, stopped=1.0)
+
+
+@given(anything, anything, anything, anything)
+def test_ttc_margin_yields_on_nan_input(dv, v, dp, p):
+    values = [dv, v, dp, p]
+    if any(np.isnan(x) for x in values):
+        assert not ttc_passes(dv, v, dp, p, stopped=float("nan"))
+
+
+def test_every_commanding_policy_has_a_rule_and_sumo_default_has_none():
+    assert policies.VEHICLE_POLICIES["sumo-default"].commands is False
+    assert all(p.rule is not None for name, p in policies.VEHICLE_POLICIES.items() if name != "sumo-default")
+    assert [n for n, p in policies.VEHICLE_POLICIES.items() if p.plays_chicken] == ["chicken"]

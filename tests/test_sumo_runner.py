@@ -106,7 +106,9 @@ def test_urban_speed_follows_the_decision_within_the_cars_limits(tmp_path):
 
 
 def test_sumo_default_brakes_for_the_pedestrian_where_chicken_holds_its_speed(tmp_path):
-    scenario = trial(tmp_path, 5.0, 60.0, 4.0, 2.5)
+    # the person steps onto the zebra as the car arrives (SUMO measured: with a delay of 4 s or less
+    # its own vehicle only slows, the person is across before the car is there)
+    scenario = trial(tmp_path, 5.0, 60.0, 6.0, 2.5)
     minimum = {}
     for policy in ("sumo-default", "chicken"):
         simulate(scenario, policy, "assertive", tmp_path / policy, progress=False)
@@ -114,6 +116,27 @@ def test_sumo_default_brakes_for_the_pedestrian_where_chicken_holds_its_speed(tm
         minimum[policy] = float(interaction["vehicle_min_speed_mps"])
     assert minimum["sumo-default"] < 0.3 * 5.0  # SUMO's pedestrian priority: (nearly) stops
     assert minimum["chicken"] >= 0.5 * 5.0 - 1e-6  # the game never goes below SLOW = half the desired speed
+
+
+@pytest.mark.parametrize("delay, stops", [(4.0, True), (10.0, False)])
+def test_ttc_margin_stops_for_a_pedestrian_due_at_once_and_keeps_its_speed_before_a_late_one(tmp_path, delay, stops):
+    # The car departs 60 m before the conflict at 5 m/s, the person 10 m from it `delay` s later.
+    # delay 4: at the person's first step TTC = (40 - 3) / 5 = 7.4 s, TTV = 10 / 1.39 = 7.2 s: yield.
+    # delay 10: TTC = (15.1 - 3) / 5 = 2.4 s, TTV = 7.2 s > 2.4 + 4.5 s, and the gap grows as the car
+    # comes closer: it passes first at 5 m/s throughout (SUMO alone would brake for the person on its
+    # priority zebra: the policy's decision governs). Half a second earlier (delay 9.5) the gap is 4.2 s.
+    scenario = trial(tmp_path, 5.0, 60.0, delay, 2.5)
+    simulate(scenario, "ttc-margin", "assertive", tmp_path / "out", progress=False)
+    (interaction,) = rows(tmp_path / "out" / "interactions.csv")
+    assert interaction["passed_first"] == ("pedestrian" if stops else "vehicle")
+    decisions = rows(tmp_path / "out" / "decisions.csv")
+    if stops:  # brakes to stop 1 m before the crossing (then SUMO holds it for the person on the zebra)
+        assert min(float(r["vehicle_command_mps"]) for r in decisions) < 5.0
+        assert float(interaction["vehicle_min_speed_mps"]) < 0.3 and interaction["collision"] == "0"
+    else:  # commanded 5 m/s at every step; driven at 5 m/s from the first command on (SUMO's own
+        # junction model reacts to the person in the step it appears, before the first decision)
+        assert {float(r["vehicle_command_mps"]) for r in decisions} == {5.0}
+        assert {float(r["vehicle_speed_mps"]) for r in decisions[1:]} == {5.0}
 
 
 @pytest.fixture(scope="module")

@@ -17,7 +17,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "simulate",
         help="run a SUMO crosswalk scenario with Chicken (or baseline) vehicles and pedestrians",
-        description="Run a scenario (scenarios/*.toml) in SUMO through libsumo. Writes decisions.csv, "
+        description="Run a scenario (scenarios/*.toml) in SUMO through libsumo. Writes decisions.csv (unless --no-decisions), "
         "interactions.csv, agents.csv, tripinfo.xml, collisions.xml and summary.json to --out.",
     )
     parser.add_argument("scenario", type=Path, help="scenario TOML file, e.g. scenarios/crosswalk.toml")
@@ -26,6 +26,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--seed", type=int, help="seed of demand and decisions (default: the scenario's)")
     parser.add_argument("--duration", type=float, metavar="SECONDS", help="simulated seconds (default: the scenario's)")
     parser.add_argument("--out", type=Path, help="output directory (default results/sumo/SCENARIO-POLICY-PEDESTRIANS-SEED)")
+    parser.add_argument("--decisions", action=argparse.BooleanOptionalAction, default=True,
+                        help="write decisions.csv, a row per live pair per decision step (default: yes)")
     parser.add_argument("--gui", action="store_true", help="watch it in sumo-gui (through TraCI)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(func=run)
@@ -41,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
     policy = args.policy or scenario["policy"]
     pedestrians = args.pedestrians or scenario["pedestrians"]["policy"]
     out = args.out or Path("results/sumo") / f"{scenario.name}-{policy}-{pedestrians}-{scenario['seed']}"
-    summary = simulate(scenario, policy, pedestrians, out, gui=args.gui, progress=not args.quiet)
+    summary = simulate(scenario, policy, pedestrians, out, gui=args.gui, progress=not args.quiet, decisions=args.decisions)
     print(f"{scenario.name}: vehicles {policy}, pedestrians {pedestrians}, seed {scenario['seed']}"
           + ("" if summary["complete"] else "  (INCOMPLETE: interrupted)"))
     for key in SUMMARY_KEYS:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -111,14 +112,18 @@ class Interaction:
 class Recorder:
     """Streams decisions and interactions to ``out_dir`` and keeps the counts for the summary."""
 
-    def __init__(self, out_dir: Path) -> None:
+    def __init__(self, out_dir: Path, decisions: bool = True) -> None:
         out_dir.mkdir(parents=True, exist_ok=True)
         self.out_dir = out_dir
-        self._decisions_file = (out_dir / "decisions.csv").open("w", newline="")
+        decisions_path = out_dir / "decisions.csv"
+        decisions_path.unlink(missing_ok=True)  # never leave an earlier run's rows beside this run's outputs
+        self._decisions_file = decisions_path.open("w", newline="") if decisions else None
         self._interactions_file = (out_dir / "interactions.csv").open("w", newline="")
-        self.decisions = csv.writer(self._decisions_file)  # rows in DECISION_COLUMNS order
+        self.decisions = csv.writer(self._decisions_file) if decisions else None
+        """Rows in DECISION_COLUMNS order; None when per-step decisions are not recorded."""
         self.interactions = csv.DictWriter(self._interactions_file, INTERACTION_COLUMNS)
-        self.decisions.writerow(DECISION_COLUMNS)
+        if self.decisions is not None:
+            self.decisions.writerow(DECISION_COLUMNS)
         self.interactions.writeheader()
         self.open: dict[tuple[str, str, str], Interaction] = {}
         self.finished = {"interactions": 0, "games_played": 0, "near_misses": 0, "collisions": 0,
@@ -149,12 +154,14 @@ class Recorder:
     def close_all(self, time_s: float) -> None:
         for key in list(self.open):
             self.close(key, time_s)
-        self._decisions_file.flush()
-        self._interactions_file.flush()
+        for handle in (self._decisions_file, self._interactions_file):
+            if handle:
+                handle.flush()
 
     def shutdown(self) -> None:
-        self._decisions_file.close()
-        self._interactions_file.close()
+        for handle in (self._decisions_file, self._interactions_file):
+            if handle:
+                handle.close()
 
 
 def agent_delays(tripinfo: Path, agents_csv: Path) -> dict[str, Any]:
@@ -199,4 +206,7 @@ def agent_delays(tripinfo: Path, agents_csv: Path) -> dict[str, Any]:
 
 
 def write_summary(path: Path, summary: dict[str, Any]) -> None:
-    path.write_text(json.dumps(summary, indent=2) + "\n")
+    """Write ``summary.json`` atomically: a reader (a resumed sweep) sees the old file or the whole new one."""
+    partial = path.with_name(path.name + ".partial")
+    partial.write_text(json.dumps(summary, indent=2) + "\n")
+    os.replace(partial, path)

@@ -70,13 +70,14 @@ class Run:
     """A prepared run: call :meth:`execute` once."""
 
     def __init__(self, scenario: Scenario, policy: str, pedestrian_policy: str, out_dir: Path, gui: bool = False,
-                 progress: bool = True, conflicts: ConflictMap | None = None, traci: bool = False) -> None:
+                 progress: bool = True, conflicts: ConflictMap | None = None, traci: bool = False,
+                 decisions: bool = True) -> None:
         if policy not in VEHICLE_POLICIES:
             raise ChickenInputError(f"vehicle policy {policy!r} is not one of {', '.join(VEHICLE_POLICIES)}")
         if pedestrian_policy not in PEDESTRIAN_POLICIES:
             raise ChickenInputError(f"pedestrian policy {pedestrian_policy!r} is not one of {', '.join(PEDESTRIAN_POLICIES)}")
         self.scenario, self.policy, self.pedestrian_policy = scenario, policy, pedestrian_policy
-        self.out_dir, self.gui, self.progress = Path(out_dir), gui, progress
+        self.out_dir, self.gui, self.progress, self.decisions = Path(out_dir), gui, progress, decisions
         self.traci = traci or gui  # sumo-gui needs TraCI's socket; libsumo otherwise (faster)
         self.net = resolve_net(scenario["net"])
         self.conflicts = conflicts or build_conflict_map(self.net)
@@ -90,11 +91,14 @@ class Run:
         self.departed = {"vehicles": 0, "pedestrians": 0}
         self.agent_counts: list[int] = []
         """Vehicles plus persons in the simulation, once a simulated second."""
+        self.vehicle_policy = policies.VEHICLE_POLICIES[policy]
         self._commanded: set[str] = set()
         """Vehicles whose speed the policy sets (SUMO's own driving is switched off for them)."""
         self._slowed: dict[str, float] = {}
         """Chicken pedestrians walking below FAST, and at what speed."""
         self._present_vehicles: Any = {}
+        self._standing_since: dict[str, float] = {}
+        """Paired vehicles standing still, and since when (simulated s)."""
 
     # -- set-up -----------------------------------------------------------------------------
     def _start(self) -> Any:
@@ -150,26 +154,23 @@ class Run:
 
     # -- commands ---------------------------------------------------------------------------
     def _vehicle_commands(self, sim: Any, pairs: dict[str, np.ndarray], live: np.ndarray, decision) -> np.ndarray:
-        """Command the policy's vehicles; returns each pair's vehicle command (NaN: none)."""
+        """Command the policy's vehicles; returns each pair's vehicle command (NaN: none).
+
+        A policy without commands returns at once: its vehicles are never touched.
+        """
         command = np.full(len(live), np.nan)
+        policy = self.vehicle_policy
+        if not policy.commands:
+            return command
         controlled = np.array([self.vehicles[v].controlled for v in pairs["vehicle"]], dtype=bool) & live
-        desired = pairs["vehicle_desired"]
-        if not controlled.any():
-            pass
-        elif self.policy == "chicken":
-            command[controlled] = policies.modulated_speed(desired, decision.speed_multiplier)[controlled]
-        elif self.policy == "never-yield":
-            command[controlled] = desired[controlled]
-        elif self.policy == "always-yield":
-            distance = pairs["vehicle_distance"] - pairs["half_width"]
-            command[controlled] = policies.yielding_speed(desired, distance, self.scenario["vehicles"]["decel_mps2"])[controlled]
+        if controlled.any():
+            command[controlled] = policy.rule(pairs, decision.speed_multiplier, self.scenario)[controlled]
         per_vehicle: dict[str, float] = {}
         for vehicle_id, speed in zip(pairs["vehicle"][controlled], command[controlled]):
             per_vehicle[vehicle_id] = min(speed, per_vehicle.get(vehicle_id, np.inf))
-        mode = policies.SPEED_MODE_SUMO if self.policy == "always-yield" else policies.SPEED_MODE_NO_YIELD
         for vehicle_id, speed in per_vehicle.items():
             if vehicle_id not in self._commanded:
-                sim.vehicle.setSpeedMode(vehicle_id, mode)
+                sim.vehicle.setSpeedMode(vehicle_id, policy.speed_mode)
                 self._commanded.add(vehicle_id)
             sim.vehicle.setSpeed(vehicle_id, float(speed))
         for vehicle_id in [v for v in self._commanded if v not in per_vehicle]:  # no conflict ahead: SUMO drives again
@@ -178,6 +179,20 @@ class Run:
                 sim.vehicle.setSpeed(vehicle_id, -1)
                 sim.vehicle.setSpeedMode(vehicle_id, policies.SPEED_MODE_SUMO)
         return command
+
+    def _standing_times(self, pairs: dict[str, np.ndarray], now: float) -> np.ndarray:
+        """How long (s) each pair's vehicle has stood (slower than ``STOPPED_SPEED_MPS``), 0 if moving.
+
+        Only paired vehicles are kept: one that drives off or leaves every pair starts again at 0.
+        """
+        previous, current, times = self._standing_since, {}, []
+        for vehicle_id, speed in zip(pairs["vehicle"].tolist(), pairs["vehicle_speed"].tolist()):
+            if speed < policies.STOPPED_SPEED_MPS:
+                times.append(now - current.setdefault(vehicle_id, previous.get(vehicle_id, now)))
+            else:
+                times.append(0.0)
+        self._standing_since = current
+        return np.array(times)
 
     def _pedestrian_commands(self, sim: Any, pairs: dict[str, np.ndarray], live: np.ndarray, decision) -> np.ndarray:
         """Chicken pedestrians walk at FAST or half of it; returns each pair's pedestrian command."""
@@ -206,10 +221,12 @@ class Run:
         self._present_vehicles = vehicle_results.keys()
         pairs = self.pair_finder.pairs(vehicle_results, person_results, self.vehicles, self.persons) if vehicle_results and person_results else {}
         if not pairs:
+            self._standing_since = {}
             self._vehicle_commands(sim, {"vehicle": np.zeros(0, object), "vehicle_desired": np.zeros(0)}, np.zeros(0, bool), None)
             self._pedestrian_commands(sim, {"person": np.zeros(0, object)}, np.zeros(0, bool), None)
             self._close_missing(set(), now, recorder)
             return
+        pairs["vehicle_stopped_s"] = self._standing_times(pairs, now)
         dv, dp = pairs["vehicle_distance"], pairs["pedestrian_distance"]
         live = (dv > 0) & (dp > 0)
         safe = lambda d: np.where(live, np.maximum(d, 0.0), np.nan)  # no game for pairs already past
@@ -229,7 +246,7 @@ class Run:
         shown_vehicle = np.where(pairs["vehicle_speed"] < SHOWN_SLOW_FRACTION * pairs["vehicle_desired"], SLOW, FAST)
         shown_person = np.where(pairs["person_speed"] < SHOWN_SLOW_FRACTION * sc["pedestrians"]["speed_mps"], SLOW, FAST)
         controlled = np.array([self.vehicles[v].controlled for v in pairs["vehicle"]], dtype=bool)
-        vehicle_action = np.where(controlled & (self.policy == "chicken"), vd.action, shown_vehicle).tolist()
+        vehicle_action = np.where(controlled & self.vehicle_policy.plays_chicken, vd.action, shown_vehicle).tolist()
         pedestrian_action = (pd.action if self.pedestrian_policy == "chicken" else shown_person).tolist()
         vehicle_policy = np.where(controlled, self.policy, "sumo-default").tolist()
         # plain Python values: per-element numpy access is the slow part of a step with 1,000s of agents
@@ -257,11 +274,12 @@ class Run:
             if not live_list[i]:
                 continue
             vehicle_boxes, pedestrian_boxes, game_boxes, reason, v_prob, p_prob, v_command, p_command = (c[i] for c in numbers)
-            recorder.decisions.writerow([
-                time_text, record.interaction_id, *key, vehicle_policy[i], self.pedestrian_policy, f"{dv_list[i]:.3f}",
-                f"{dp_list[i]:.3f}", vehicle_boxes, pedestrian_boxes, game_boxes, int(interesting[i]), reason, v_prob, p_prob,
-                vehicle_action[i], pedestrian_action[i], f"{vehicle_speed[i]:.4f}", v_command, f"{person_speed[i]:.4f}", p_command,
-            ])
+            if recorder.decisions is not None:
+                recorder.decisions.writerow([
+                    time_text, record.interaction_id, *key, vehicle_policy[i], self.pedestrian_policy, f"{dv_list[i]:.3f}",
+                    f"{dp_list[i]:.3f}", vehicle_boxes, pedestrian_boxes, game_boxes, int(interesting[i]), reason, v_prob, p_prob,
+                    vehicle_action[i], pedestrian_action[i], f"{vehicle_speed[i]:.4f}", v_command, f"{person_speed[i]:.4f}", p_command,
+                ])
             record.decisions += 1
             record.vehicle_slow_steps += vehicle_action[i] == SLOW
             record.pedestrian_slow_steps += pedestrian_action[i] == SLOW
@@ -285,7 +303,7 @@ class Run:
 
         sc = self.scenario
         sim = self._start()
-        recorder = metrics.Recorder(self.out_dir)
+        recorder = metrics.Recorder(self.out_dir, decisions=self.decisions)
         every = max(1, round(sc["decision_period_s"] / sc["step_length_s"]))
         steps = int(round(sc["duration_s"] / sc["step_length_s"]))
         complete, step, started = False, 0, time.perf_counter()
@@ -360,9 +378,12 @@ def _texts(values: np.ndarray) -> list[str]:
 
 
 def simulate(scenario: Scenario, policy: str, pedestrian_policy: str, out_dir: Path, gui: bool = False,
-             progress: bool = True, traci: bool = False) -> dict[str, Any]:
+             progress: bool = True, traci: bool = False, decisions: bool = True) -> dict[str, Any]:
     """Run ``scenario`` once with the given policies; outputs go to ``out_dir``; returns the summary.
 
     ``traci``: drive SUMO through TraCI's socket instead of libsumo (``gui`` implies it).
+    ``decisions``: write ``decisions.csv``, a row per live pair per decision step (large: studies
+    of many runs leave it off).
     """
-    return Run(scenario, policy, pedestrian_policy, out_dir, gui=gui, progress=progress, traci=traci).execute()
+    return Run(scenario, policy, pedestrian_policy, out_dir, gui=gui, progress=progress, traci=traci,
+               decisions=decisions).execute()

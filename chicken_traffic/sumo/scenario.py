@@ -15,8 +15,9 @@ from typing import Any
 
 from chicken_traffic.controller import BELIEFS, body_pass_time
 from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.sumo.policies import VEHICLE_POLICIES as POLICY_REGISTRY
 
-VEHICLE_POLICIES = ("chicken", "sumo-default", "always-yield", "never-yield")
+VEHICLE_POLICIES = tuple(POLICY_REGISTRY)
 PEDESTRIAN_POLICIES = ("chicken", "sumo-default", "assertive")
 DEMAND_KINDS = ("routes", "random")
 ARRIVALS = ("poisson", "regular")
@@ -66,6 +67,18 @@ def default_config() -> dict[str, Any]:
         # fit); "shared": both play the asymmetric game knowing both (chicken_traffic.agent_controllers)
         "penalties": {"vehicle_s": 100.0, "pedestrian_s": 3.0, "beliefs": "own"},
         "boxes": {"vehicle_m": 7.0, "pedestrian_m": 0.65},
+        # vehicle policy "ttc-margin": Autoware Universe's crosswalk module (pass_judge parameters)
+        "ttc_margin": {
+            "ego_pass_first_margin_s": 4.0,  # passes first when TTV > TTC + this + additional_margin_s
+            "ego_pass_later_margin_s": 13.0,  # passes after when TTC > TTV + this + additional_margin_s
+            "additional_margin_s": 0.5,
+            "stop_distance_m": 3.0,  # TTC counts to this far before the conflict point (stop_distance_from_object)
+            "min_vehicle_speed_mps": 1.38,  # speeds below these count as these in TTC and TTV
+            "min_pedestrian_speed_mps": 1.39,
+            "stopped_pedestrian_speed_mps": 0.25,  # slower: no intention to walk once the timeout has passed
+            "no_intention_distance_m": [1.0, 5.0],  # the timeout, interpolated by the pedestrian's distance
+            "no_intention_timeout_s": [1.0, 0.0],
+        },
     }
 
 
@@ -163,6 +176,23 @@ def _interval(name: str, value: Any) -> list[float]:
     return [low, high]
 
 
+def _ttc_margin(t: dict[str, Any]) -> None:
+    p = "ttc_margin."
+    for key in ("ego_pass_first_margin_s", "ego_pass_later_margin_s", "additional_margin_s", "stop_distance_m",
+                "stopped_pedestrian_speed_mps"):
+        t[key] = _number(p + key, t[key], 0.0, 600.0)
+    for key in ("min_vehicle_speed_mps", "min_pedestrian_speed_mps"):
+        t[key] = _number(p + key, t[key], 0.0, 100.0, low_open=True)
+    distances, timeouts = t["no_intention_distance_m"], t["no_intention_timeout_s"]
+    for key, values in (("no_intention_distance_m", distances), ("no_intention_timeout_s", timeouts)):
+        if not isinstance(values, list) or not values:
+            raise ChickenInputError(f"scenario key '{p}{key}' must be a non-empty list of numbers, got {values!r}")
+        t[key] = [_number(p + key, v, 0.0, 1e4) for v in values]
+    if len(distances) != len(timeouts) or any(b <= a for a, b in zip(t["no_intention_distance_m"], t["no_intention_distance_m"][1:])):
+        raise ChickenInputError(f"scenario keys '{p}no_intention_distance_m' (ascending) and '{p}no_intention_timeout_s' "
+                                f"must be lists of the same length, got {distances!r} and {timeouts!r}")
+
+
 def validate(config: dict[str, Any]) -> dict[str, Any]:
     """Check every value of a merged config; returns it with numbers as floats."""
     c = config
@@ -206,6 +236,7 @@ def validate(config: dict[str, Any]) -> dict[str, Any]:
     for table, keys in (("penalties", ("vehicle_s", "pedestrian_s")), ("boxes", ("vehicle_m", "pedestrian_m"))):
         for key in keys:
             c[table][key] = _number(f"{table}.{key}", c[table][key], 0.0, 1e7, low_open=True)
+    _ttc_margin(c["ttc_margin"])
     for table in ("vehicles", "pedestrians"):
         t = c[table]
         if t["demand"] == "routes" and t["per_hour"] > 0 and not t["routes"]:

@@ -1,0 +1,50 @@
+"""A baseline is only a baseline if the runner does not touch it: ``sumo-default`` runs through the
+runner equal plain ``sumo`` (the wheel's binary, its own process) on the same routes file."""
+
+import subprocess
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+
+from chicken_traffic.sumo import backend
+from chicken_traffic.sumo.nets import resolve_net
+from chicken_traffic.sumo.runner import simulate, sumo_command
+from chicken_traffic.sumo.scenario import load_scenario
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+
+
+def elements(path: Path, tag: str) -> list[dict[str, str]]:
+    """Every ``tag`` element's attributes (and its children's), in file order."""
+    return [{**element.attrib, "children": [child.attrib for child in element]} for element in ET.parse(path).getroot().iter(tag)]
+
+
+def plain_sumo(scenario, routes: Path, out: Path) -> None:
+    out.mkdir()
+    command = sumo_command(resolve_net(scenario["net"]), routes, out, scenario, gui=False)
+    subprocess.run(command, check=True, capture_output=True, env=backend.environment(), timeout=300)
+
+
+@pytest.mark.parametrize("name, overrides, pedestrians", [
+    # SUMO's pedestrians on a priority zebra: vehicles must yield; many conflicts a step at 800/h
+    ("crosswalk", {"duration_s": 300.0, "pedestrians.per_hour": 800.0}, "assertive"),
+    # random trips over a city grid with traffic lights and crossings without priority
+    ("grid", {"duration_s": 60.0}, "sumo-default"),
+])
+def test_sumo_default_through_the_runner_is_plain_sumo(tmp_path, name, overrides, pedestrians):
+    scenario = load_scenario(SCENARIOS / f"{name}.toml").with_overrides(**overrides)
+    summary = simulate(scenario, "sumo-default", pedestrians, tmp_path / "runner", progress=False, decisions=False)
+    plain_sumo(scenario, tmp_path / "runner" / "routes.rou.xml", tmp_path / "plain")
+    trips = elements(tmp_path / "runner" / "tripinfo.xml", "tripinfo")
+    assert len(trips) > 20 and summary["interactions"] > 10  # a test of something: traffic met pedestrians
+    assert trips == elements(tmp_path / "plain" / "tripinfo.xml", "tripinfo")  # same trips, same time losses
+    assert elements(tmp_path / "runner" / "tripinfo.xml", "personinfo") == elements(tmp_path / "plain" / "tripinfo.xml", "personinfo")
+    assert elements(tmp_path / "runner" / "collisions.xml", "collision") == elements(tmp_path / "plain" / "collisions.xml", "collision")
+
+
+def test_sumo_default_vehicles_yield_on_the_zebra(tmp_path):
+    """SUMO's own vehicles never hit a pedestrian on a priority zebra: the reference the others face."""
+    scenario = load_scenario(SCENARIOS / "crosswalk.toml").with_overrides(duration_s=300.0, **{"pedestrians.per_hour": 800.0})
+    summary = simulate(scenario, "sumo-default", "assertive", tmp_path, progress=False, decisions=False)
+    assert summary["interactions"] > 50 and summary["collisions_sumo"] == 0 and summary["collisions_geometric"] == 0
