@@ -1,0 +1,203 @@
+"""The safety envelope beneath the game: a speed cap that keeps the option to stop (numpy only).
+
+The game decides how early a vehicle gives way; the envelope decides how late it still may. In the
+spirit of responsibility-sensitive safety (RSS) and Autoware's crosswalk module ("no stop
+decision" plus emergency braking), the vehicle keeps the speed the game commands only while one
+of these holds for every pedestrian it meets:
+
+- **(a) clear first**: it clears the conflict zone before the pedestrian can enter it;
+- **(b) pedestrian first**: the pedestrian, already in the band, leaves it before the vehicle can arrive;
+- **(c) keep the option**: after one more reaction time at that speed it can still stop short of the
+  zone at its maximum deceleration.
+
+Otherwise it brakes to stop ``stop_margin`` before the zone: at its comfortable deceleration if that
+still suffices (``brake``), else at its maximum (``emergency``: the crash cell of the game reached
+without contact, as the paper's dead-man's handle). A vehicle that can no longer stop before the zone
+is ``committed``: it clears the crossing at the commanded speed instead of braking onto it, unless
+the pedestrian is already in the band, when it brakes at its maximum.
+
+Geometry, one pair at a time, along each one's own path:
+
+- the *conflict zone* is the stretch of the vehicle's path where its body overlaps the pedestrian's
+  path: ``vehicle_distance`` from the vehicle's front to its near edge (negative once the front is
+  in), ``clear_length`` (the pedestrian band's extent along the vehicle's path plus the vehicle's
+  length) until its back has left it;
+- the *band* is the stretch of the pedestrian's path the vehicle's body sweeps:
+  ``pedestrian_near`` and ``pedestrian_far`` are the pedestrian's distances to its near and far
+  edges (both <= 0 once it is past), ``pedestrian_speed`` its speed along its path (negative when
+  walking back).
+
+The pedestrian assumption (``assumption``):
+
+- ``"walking"`` (default): a pedestrian never moves toward the band faster than its FAST speed (a
+  standing one may set off at any moment: standing still earns no credit); one walking inside the
+  band (faster than ``standing_speed``) walks on across it at no less than its present speed; one
+  past the band does not come back.
+- ``"worst-case"`` (RSS-like): any pedestrian may head for the band at its FAST speed at once, from
+  wherever it is, and may stop inside it: only (a) and (c) count.
+
+Kinematics (conservative for both SUMO's and a robot's timing): a command holds for the next
+reaction time; during it the vehicle covers at most ``max(v, command)`` per second; it clears the
+zone at no more than ``min(v, command)``, or accelerating at ``accel`` toward the command where the
+caller credits acceleration (SUMO does so only with no close leader); braking at ``a`` from ``v``
+stops within ``v**2 / (2 a)``.
+
+Invariants (property-tested):
+- ``cap`` is finite, ``0 <= cap <= desired`` (the speed the game modulates) and ``cap <= command``
+  except in state ``committed``, where it holds the present speed so as not to slow onto the
+  crossing; NaN inputs fail safe (they count as the worst case);
+- in a 1-D kinematic simulation in which the pedestrian respects the assumption, a vehicle that
+  follows the cap is never inside the conflict zone while the pedestrian is inside the band.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+FREE, KEEP_OPTION, BRAKE, EMERGENCY, COMMITTED = "free", "keep-option", "brake", "emergency", "committed"
+STATES = (FREE, KEEP_OPTION, BRAKE, EMERGENCY, COMMITTED)
+"""Envelope states, from least to most constrained (``committed``: past stopping, clearing)."""
+ASSUMPTIONS = ("walking", "worst-case")
+INFINITE_TIME = 1e9
+"""Seconds standing for "never" (finite, so that comparisons and sums stay warning-free)."""
+DISTANCE_LIMIT, SPEED_LIMIT, MIN_FAST_SPEED = 1e6, 1e3, 1e-3
+"""Inputs beyond these (m, m/s) are not measurements: they count as missing and fail safe."""
+
+
+def _plausible(values: np.ndarray, limit: float) -> np.ndarray:
+    return np.isfinite(values) & (np.abs(values) <= limit)
+
+
+def default_config() -> dict[str, Any]:
+    """Every envelope setting and its default (a passenger car; adapters override from their vehicle)."""
+    return {
+        "comfort_decel_mps2": 4.5,  # SUMO's default vType decel
+        "max_decel_mps2": 9.0,  # SUMO's default vType emergencyDecel
+        "reaction_s": None,  # None: one decision period
+        "stop_margin_m": 1.0,
+        "standing_speed_mps": 0.1,
+        "assumption": "walking",
+    }
+
+
+@dataclass(frozen=True)
+class EnvelopeDecision:
+    """The envelope's answer for K pairs, arrays of shape (K,)."""
+
+    cap: np.ndarray
+    """The speed (m/s) to command now: never above the game's command, except ``committed`` pairs,
+    which hold their present speed (never above ``desired``) rather than slow onto the crossing."""
+    state: np.ndarray
+    """One of :data:`STATES` per pair."""
+    can_stop: np.ndarray
+    """The vehicle could still stop before the zone at its maximum deceleration (fault attribution)."""
+
+    def __len__(self) -> int:
+        return len(self.cap)
+
+
+def stopping_distance(speed: np.ndarray, decel: float, lag: float = 0.0) -> np.ndarray:
+    """Distance to stand still from ``speed``: ``speed * lag + speed**2 / (2 decel)``."""
+    speed = np.asarray(speed, dtype=float)
+    return speed * lag + speed**2 / (2.0 * decel)
+
+
+def time_to_cover(distance: np.ndarray, speed: np.ndarray, target: np.ndarray, accel: np.ndarray) -> np.ndarray:
+    """Seconds to cover ``distance`` starting at ``speed``, accelerating at ``accel`` up to ``target``
+    (never faster than ``target``; no acceleration credit when ``accel`` is 0).
+
+    Piecewise: with ``u0 = min(speed, target)``, ``t1 = (target - u0) / accel`` reaches ``target``
+    after ``d1 = (u0 + target) t1 / 2``; a shorter distance solves ``u0 t + accel t**2 / 2 = distance``.
+    :data:`INFINITE_TIME` where the vehicle never gets there (standing, no credit).
+    """
+    distance, target, accel = (np.asarray(a, dtype=float) for a in (distance, target, accel))
+    u0 = np.minimum(speed, target)
+    climbing = (accel > 0) & (target > u0)
+    safe_accel = np.where(climbing, accel, 1.0)
+    t1 = np.where(climbing, (target - u0) / safe_accel, 0.0)
+    d1 = (u0 + target) * t1 / 2.0
+    on_ramp = climbing & (distance <= d1)
+    ramp_time = (np.sqrt(u0**2 + 2.0 * safe_accel * np.maximum(distance, 0.0)) - u0) / safe_accel
+    cruise_speed = np.where(climbing, target, u0)
+    cruise_time = np.where(cruise_speed > 0, (distance - np.where(climbing, d1, 0.0)) / np.where(cruise_speed > 0, cruise_speed, 1.0), INFINITE_TIME)
+    total = np.where(on_ramp, ramp_time, t1 + cruise_time)
+    return np.where(distance <= 0, 0.0, np.minimum(total, INFINITE_TIME))
+
+
+def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: Any, vehicle_speed: Any,
+             pedestrian_near: Any, pedestrian_far: Any, pedestrian_speed: Any, pedestrian_fast_speed: Any, *,
+             period: float, comfort_decel_mps2: float = 4.5, max_decel_mps2: float = 9.0,
+             reaction_s: float | None = None, stop_margin_m: float = 1.0, standing_speed_mps: float = 0.1,
+             assumption: str = "walking", accel: Any = 0.0) -> EnvelopeDecision:
+    """Cap the game's ``command`` (m/s), itself at most ``desired`` (the speed the game modulates),
+    for each pair (see the module docstring for the rule).
+
+    The conditions are checked at the command; where none holds, at the vehicle's present speed (the
+    command it is already following: a faster draw of the game must not undo an earlier guarantee);
+    where one holds there, the cap is that speed. Every array argument broadcasts to (K,).
+    ``period``: the decision period (s), over which a brake lowers the speed by ``decel * period``;
+    ``reaction_s`` defaults to it.
+    """
+    if assumption not in ASSUMPTIONS:
+        raise ValueError(f"assumption must be one of {', '.join(ASSUMPTIONS)}, got {assumption!r}")
+    arrays = np.broadcast_arrays(*(np.atleast_1d(np.asarray(a, dtype=float)) for a in (
+        command, desired, vehicle_distance, clear_length, vehicle_speed, pedestrian_near, pedestrian_far,
+        pedestrian_speed, pedestrian_fast_speed, accel)))
+    command, desired, d, clear, v, near, far, walk, fast, accel = (np.array(a) for a in arrays)
+    reaction = period if reaction_s is None else reaction_s
+    desired = np.where(np.isfinite(desired) & (desired >= 0), np.minimum(desired, SPEED_LIMIT), 0.0)
+    command = np.where(np.isfinite(command) & (command >= 0), np.minimum(command, desired), 0.0)
+    known = _plausible(d, DISTANCE_LIMIT) & _plausible(clear, DISTANCE_LIMIT) & _plausible(v, SPEED_LIMIT) & (v >= 0)
+    # unknown vehicle state: as if standing at the zone's edge (only a stop is safe)
+    d, clear, v = np.where(known, d, 0.0), np.where(known, clear, 0.0), np.where(known, v, 0.0)
+    accel = np.where(_plausible(accel, SPEED_LIMIT) & (accel > 0), accel, 0.0)
+    seen = (_plausible(near, DISTANCE_LIMIT) & _plausible(far, DISTANCE_LIMIT) & _plausible(walk, SPEED_LIMIT)
+            & _plausible(fast, SPEED_LIMIT) & (fast > MIN_FAST_SPEED))
+    # an unseen pedestrian (NaN, absurd numbers) counts as standing in the band: the worst case
+    near, far = np.where(seen, near, 0.0), np.where(seen, far, 1.0)
+    walk, fast = np.where(seen, walk, 0.0), np.where(seen, fast, 1.0)
+
+    inside = (near <= 0) & (far > 0)
+    past = far <= 0
+    walking_on = walk >= max(standing_speed_mps, MIN_FAST_SPEED)  # across the band, toward its far edge
+    walking = assumption == "walking"
+    if walking:
+        enter = np.where(past, INFINITE_TIME, np.where(inside, 0.0, near / fast))
+        leave = np.where(inside & walking_on, far / np.where(walking_on, walk, 1.0), INFINITE_TIME)
+    else:
+        enter = np.where(inside, 0.0, np.where(past, -far, near) / fast)
+        leave = np.full(len(d), INFINITE_TIME)
+    enter = np.where(seen, enter, 0.0)
+    room = d - stop_margin_m
+
+    def holds(speed: np.ndarray) -> np.ndarray:
+        """(a), (b) or (c) with ``speed`` commanded for the next reaction time."""
+        fastest = np.maximum(v, speed)
+        clear_first = time_to_cover(d + clear, v, speed, accel) < enter
+        arrive = np.where(d > 0, d / np.where(fastest > 0, fastest, 1.0), 0.0)
+        arrive = np.where((fastest <= 0) & (d > 0), INFINITE_TIME, arrive)
+        pedestrian_first = inside & (leave < arrive)
+        keep_option = room - fastest * reaction >= stopping_distance(fastest, max_decel_mps2)
+        return clear_first, pedestrian_first | keep_option
+
+    clear_first, other = holds(command)
+    cleared = d + clear <= 0
+    free = known & ((seen & walking & past) | cleared | clear_first)
+    hold_speed = np.minimum(command, v)
+    keep_command = known & ~free & other
+    keep_speed = known & ~free & ~keep_command & np.logical_or(*holds(hold_speed))
+
+    can_stop = known & (d >= stopping_distance(v, max_decel_mps2))
+    comfortable = known & (room >= stopping_distance(v, comfort_decel_mps2))
+    committed = known & ~can_stop & ~inside  # too late to stop before the zone: clear it, do not slow onto it
+    state = np.select([free, keep_command | keep_speed, comfortable, committed], [FREE, KEEP_OPTION, BRAKE, COMMITTED], EMERGENCY)
+    cap = np.select(
+        [free | keep_command, keep_speed, comfortable, committed],
+        [command, hold_speed, np.maximum(v - comfort_decel_mps2 * period, 0.0), np.maximum(command, np.minimum(v, desired))],
+        np.maximum(v - max_decel_mps2 * period, 0.0),
+    )
+    cap = np.where(state == COMMITTED, cap, np.minimum(cap, command))  # a brake never exceeds a slower command
+    return EnvelopeDecision(cap=cap, state=state.astype(object), can_stop=can_stop)

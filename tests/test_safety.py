@@ -1,0 +1,147 @@
+"""The safety envelope: worked cases of each state, its bounds on any input, and the invariant (no
+contact while the pedestrian respects the assumption) in a 1-D kinematic simulation."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from chicken_traffic.safety import (BRAKE, COMMITTED, EMERGENCY, FREE, KEEP_OPTION, envelope, stopping_distance,
+                                    time_to_cover)
+
+CAR = dict(period=0.5, comfort_decel_mps2=4.5, max_decel_mps2=9.0, stop_margin_m=1.0)
+FAST_CAR = 13.89
+
+
+def one(command, d, v, near, far, walk=1.3, desired=FAST_CAR, clear=6.0, fast=1.3, **changes):
+    decision = envelope(command, desired, d, clear, v, near, far, walk, fast, **{**CAR, **changes})
+    return decision.state[0], float(decision.cap[0]), bool(decision.can_stop[0])
+
+
+def test_kinematics_by_hand():
+    assert float(stopping_distance(13.89, 9.0)) == pytest.approx(13.89**2 / 18)  # 10.72 m
+    assert float(stopping_distance(10.0, 5.0, lag=0.5)) == pytest.approx(5.0 + 10.0)
+    # 10 m at a steady 5 m/s: 2 s; from 0 at 2 m/s^2 up to 4 m/s: 2 s and 4 m, then 6 m at 4 m/s
+    assert time_to_cover(10.0, 5.0, 5.0, 0.0) == pytest.approx(2.0)
+    assert time_to_cover(10.0, 0.0, 4.0, 2.0) == pytest.approx(2.0 + 6.0 / 4.0)
+    assert time_to_cover(0.25, 0.0, 4.0, 2.0) == pytest.approx(0.5)  # still accelerating: t = sqrt(2 d / a)
+    assert time_to_cover(10.0, 0.0, 4.0, 0.0) >= 1e9  # standing, no acceleration credit: never
+    assert time_to_cover(10.0, 8.0, 4.0, 2.0) == pytest.approx(2.5)  # a lower command: at the command
+
+
+def test_clearing_before_the_pedestrian_can_enter_is_free():
+    # clears 15 + 6 m at 13.89 m/s in 1.51 s; the pedestrian needs 3 m / 1.3 m/s = 2.31 s to enter
+    assert one(FAST_CAR, 15.0, FAST_CAR, 3.0, 5.3) == (FREE, FAST_CAR, True)
+    # 1 m from the band it enters in 0.77 s, before the car clears at 0.79 s; it cannot stop (5 m < 10.7 m)
+    # and the pedestrian is not in the band yet: committed, it keeps its speed even on a SLOW draw
+    assert one(FAST_CAR / 2, 5.0, FAST_CAR, 1.0, 3.3) == (COMMITTED, FAST_CAR, False)
+
+
+def test_the_option_to_stop_is_kept_to_the_last_period():
+    # (c) holds while d - 1 - 13.89 * 0.5 >= 13.89^2 / 18, i.e. d >= 18.663 m; the pedestrian
+    # 0.5 m from the band enters long before the car clears
+    assert one(FAST_CAR, 18.67, FAST_CAR, 0.5, 2.8) == (KEEP_OPTION, FAST_CAR, True)
+    # just short of it: comfortable braking needs 21.4 m + 1 m, so at its maximum: 13.89 - 9 * 0.5
+    assert one(FAST_CAR, 18.65, FAST_CAR, 0.5, 2.8) == (EMERGENCY, pytest.approx(FAST_CAR - 4.5), True)
+
+
+def test_comfortable_braking_where_it_still_suffices():
+    # 5 m/s, 4.5 m out: (c) needs 1 + 2.5 + 25/18 = 4.89 m; comfortable braking 1 + 25/9 = 3.78 m
+    assert one(5.0, 4.5, 5.0, 0.5, 2.8) == (BRAKE, pytest.approx(5.0 - 4.5 * 0.5), True)
+    assert one(5.0, 4.9, 5.0, 0.5, 2.8)[0] == KEEP_OPTION
+    assert one(5.0, 3.7, 5.0, 0.5, 2.8)[0] == EMERGENCY
+
+
+def test_a_faster_draw_does_not_undo_the_option_kept_at_the_present_speed():
+    # at 5 m/s, 18 m out, a FAST command (13.89) would not keep the option; holding 5 m/s does
+    assert one(FAST_CAR, 18.0, 5.0, 0.5, 2.8) == (KEEP_OPTION, 5.0, True)
+
+
+def test_a_pedestrian_walking_out_of_the_band_before_the_car_arrives():
+    # inside the band, 0.5 m from leaving at 1.3 m/s: gone in 0.38 s; the car arrives in 15 / 13.89 = 1.08 s
+    assert one(FAST_CAR, 15.0, FAST_CAR, -1.0, 0.5) == (KEEP_OPTION, FAST_CAR, True)
+    # the RSS-like worst case gives no such credit (it may stop in the band): (c) fails at 15 m
+    assert one(FAST_CAR, 15.0, FAST_CAR, -1.0, 0.5, assumption="worst-case") == (EMERGENCY, pytest.approx(9.39), True)
+    # a standing pedestrian in the band earns none either
+    assert one(FAST_CAR, 15.0, FAST_CAR, -1.0, 0.5, walk=0.0)[0] == EMERGENCY
+    # inside the band and too late to stop: the maximum braking, not clearing through the person
+    assert one(FAST_CAR, 5.0, FAST_CAR, -1.0, 2.0, walk=0.0) == (EMERGENCY, pytest.approx(9.39), False)
+
+
+def test_a_pedestrian_past_the_band():
+    assert one(FAST_CAR, 3.0, FAST_CAR, -3.0, -0.2)[0] == FREE
+    # the worst case lets it turn back: 0.2 m away at 1.3 m/s, it is back before the car clears
+    assert one(FAST_CAR, 3.0, FAST_CAR, -3.0, -0.2, assumption="worst-case")[0] == COMMITTED
+
+
+def test_missing_inputs_fail_safe():
+    # an unseen pedestrian counts as one standing in the band: a car 15 m out brakes
+    assert one(FAST_CAR, 15.0, FAST_CAR, math.nan, math.nan)[0] == EMERGENCY
+    # an unknown vehicle state stops
+    assert one(FAST_CAR, math.nan, FAST_CAR, 30.0, 32.0)[1] == 0.0
+    assert one(FAST_CAR, 50.0, math.nan, 30.0, 32.0)[1] == 0.0
+    with pytest.raises(ValueError, match="assumption must be one of walking, worst-case"):
+        one(FAST_CAR, 50.0, 1.0, 30.0, 32.0, assumption="optimistic")
+
+
+anything = st.floats(allow_nan=True, allow_infinity=True)
+
+
+@given(st.lists(anything, min_size=9, max_size=9), st.sampled_from(["walking", "worst-case"]))
+def test_the_cap_is_never_faster_than_what_it_modulates(values, assumption):
+    command, desired, *rest = values
+    decision = envelope(command, desired, *rest, period=0.5, assumption=assumption)
+    cap, state = float(decision.cap[0]), decision.state[0]
+    limit = desired if math.isfinite(desired) and desired >= 0 else 0.0
+    assert math.isfinite(cap) and 0.0 <= cap <= limit
+    if state != COMMITTED and math.isfinite(command) and command >= 0:
+        assert cap <= command
+
+
+# --- the invariant in a 1-D kinematic simulation --------------------------------------------------
+PERIOD, LENGTH, ZONE, BAND, ACCEL = 0.5, 4.5, 0.6, 2.4, 2.6
+
+
+def inside_during(start: float, speed: float, low: float, high: float) -> tuple[float, float]:
+    """The part of [0, PERIOD] during which ``start + speed t`` lies in (low, high); empty: (1, 0)."""
+    if abs(speed) < 1e-12:
+        return (0.0, PERIOD) if low < start < high else (1.0, 0.0)
+    a, b = sorted(((low - start) / speed, (high - start) / speed))
+    return max(a, 0.0), min(b, PERIOD)
+
+
+@settings(max_examples=150)
+@given(data=st.data(), assumption=st.sampled_from(["walking", "worst-case"]), credit=st.booleans(),
+       desired=st.floats(1.0, 20.0), fast=st.floats(0.5, 2.5), decel=st.floats(2.0, 6.0), extra=st.floats(1.0, 2.0),
+       near=st.floats(0.2, 25.0), slack=st.floats(0.0, 60.0))
+def test_no_contact_while_the_pedestrian_respects_the_assumption(data, assumption, credit, desired, fast, decel, extra,
+                                                                  near, slack):
+    """A car following the envelope (SUMO's timing: a command is the next step's speed, acceleration
+    limited, braking as commanded) and a pedestrian moving as the assumption allows, chosen by
+    hypothesis step by step, with the game drawing FAST or SLOW at random: never both in their zones."""
+    max_decel = decel * extra
+    options = dict(period=PERIOD, comfort_decel_mps2=decel, max_decel_mps2=max_decel, stop_margin_m=1.0,
+                   assumption=assumption, accel=ACCEL if credit else 0.0)
+    # start where the option to stop is kept: (c) at the desired speed, plus some slack
+    d = 1.0 + desired * PERIOD + desired**2 / (2 * max_decel) + slack
+    v, y, walk = desired, -near, 0.0  # the band is (0, BAND) on the pedestrian's path
+    for _ in range(80):
+        command = desired * data.draw(st.sampled_from([1.0, 0.5]))
+        cap = float(envelope(command, desired, d, ZONE + LENGTH, v, -y, BAND - y, walk, fast, **options).cap[0])
+        new_v = min(cap, v + ACCEL * PERIOD)
+        # the pedestrian's next speed, as the assumption allows
+        in_band, past = 0.0 < y < BAND, y >= BAND
+        if assumption == "worst-case":
+            new_walk = data.draw(st.floats(-fast, fast))
+        elif past:
+            new_walk = data.draw(st.floats(0.0, fast))  # does not come back
+        elif in_band and walk > 0.1:
+            new_walk = data.draw(st.floats(walk, max(walk, fast)))  # walks on at no less than its speed
+        else:
+            new_walk = data.draw(st.floats(-fast, fast))
+        car = inside_during(-d, new_v, 0.0, ZONE + LENGTH)  # the front from the zone's near edge to the back past it
+        person = inside_during(y, new_walk, 0.0, BAND)
+        assert max(car[0], person[0]) >= min(car[1], person[1]), (d, v, y, walk, new_v, new_walk)
+        d, v, y, walk = d - new_v * PERIOD, new_v, y + new_walk * PERIOD, new_walk
