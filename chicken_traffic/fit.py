@@ -751,9 +751,28 @@ def write_json(path: Path, data: Mapping[str, Any]) -> None:
     path.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
 
 
+INTERVAL_CURVES = 13
+"""Penalties (log-spaced over the 95% interval) whose model curves span the drawn interval band."""
+
+
+def interval_envelope(result: FitResult, boxes: np.ndarray, curve: Callable[[np.ndarray], np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Pointwise (min, max) of ``curve(diagonal_yield_prob(u, boxes))`` over penalties u spread
+    log-evenly across the fit's 95% interval (clipped to the search bounds where it is open)."""
+    low, high = result.ci95
+    curves = np.array([curve(diagonal_yield_prob(u, boxes)) for u in np.geomspace(low, high, INTERVAL_CURVES)])
+    return curves.min(axis=0), curves.max(axis=0)
+
+
+def _interval_label(result: FitResult) -> str:
+    low = f"≤{result.ci95[0]:.3g}" if result.lower_open else f"{result.ci95[0]:.3g}"
+    high = f"≥{result.ci95[1]:.3g}" if result.upper_open else f"{result.ci95[1]:.3g}"
+    return f"95% interval [{low}, {high}] s"
+
+
 def plot_fit(result: FitResult, table: list[dict[str, float]], out_dir: Path, pedestrian_box: float = 0.2) -> list[Path]:
-    """Fig. 7 (empirical yield probability per distance, 1-sd Beta band, best fit dashed,
-    candidates dotted) and Fig. 8 (reach without yield, empirical against model), PNG + SVG."""
+    """Fig. 7 (empirical yield probability per distance, 1-sd Beta band, best fit with the band of
+    its 95% interval, candidates dotted) and Fig. 8 (reach without yield, empirical against the
+    model with its band), PNG + SVG. The best fit is red; the candidates take viridis shades, which hold no red."""
     from chicken_traffic.plotting import pyplot, save_figure, style_distance_axes
 
     plt = pyplot()
@@ -761,22 +780,29 @@ def plot_fit(result: FitResult, table: list[dict[str, float]], out_dir: Path, pe
     boxes = np.array([row["boxes"] for row in table])
     near_to_far = np.arange(2, int(boxes.max()) + 1)
     best_label = f"best fit $U_{{crash}}$ = {result.u_crash_mle:.3g} s" + ("" if result.signal else " (no signal)")
+    best = {"color": "tab:red", "linestyle": "--", "linewidth": 2}
     written = []
 
     figure, axes = plt.subplots(figsize=(6.4, 4.2))
     mean, sd = (np.array([row[key] for row in table]) for key in ("posterior_mean", "posterior_sd"))
-    axes.fill_between(distance, np.clip(mean - sd, 0, 1), np.clip(mean + sd, 0, 1), color="0.8", label="1 sd Beta posterior")
+    axes.fill_between(distance, np.clip(mean - sd, 0, 1), np.clip(mean + sd, 0, 1), color="0.85", label="1 sd Beta posterior")
     axes.plot(distance, [row["yield_prob"] for row in table], color="black", marker=".", label="empirical")
-    for u in result.candidates:
-        axes.plot(near_to_far * pedestrian_box, diagonal_yield_prob(u, near_to_far), linestyle=":", linewidth=1, label=f"{u:g} s")
-    axes.plot(near_to_far * pedestrian_box, diagonal_yield_prob(result.u_crash_mle, near_to_far), linestyle="--", color="tab:red", label=best_label)
-    style_distance_axes(axes, "P(pedestrian yields)", f"Yield probability per distance (n = {result.n_observations})", "x-small")
+    shades = plt.get_cmap("viridis")(np.linspace(0.1, 0.9, max(len(result.candidates), 1)))
+    for u, shade in zip(result.candidates, shades):
+        axes.plot(near_to_far * pedestrian_box, diagonal_yield_prob(u, near_to_far), linestyle=":", linewidth=1.2, color=shade,
+                  label=f"$U_{{crash}}$ = {u:g} s")
+    low, high = interval_envelope(result, near_to_far, lambda p: p)
+    axes.fill_between(near_to_far * pedestrian_box, low, high, color="tab:red", alpha=0.2, linewidth=0, label=_interval_label(result))
+    axes.plot(near_to_far * pedestrian_box, diagonal_yield_prob(result.u_crash_mle, near_to_far), label=best_label, **best)
+    style_distance_axes(axes, "P(pedestrian yields)", f"Yield probability per distance (n = {result.n_observations})")
     written += save_figure(figure, out_dir / "fig7_yield_probability")
 
     figure, axes = plt.subplots(figsize=(6.4, 4.2))
+    low, high = interval_envelope(result, boxes, reach_without_yield)
+    axes.fill_between(distance, low, high, color="tab:red", alpha=0.2, linewidth=0, label=_interval_label(result))
     axes.plot(distance, [row["reach_without_yield"] for row in table], color="black", marker=".", label="empirical")
-    axes.plot(distance, [row["model_reach_without_yield"] for row in table], linestyle="--", color="tab:red", label=best_label)
-    style_distance_axes(axes, "P(reached without yielding)", "Reaching each distance without yielding (car not yielding)", "x-small")
+    axes.plot(distance, [row["model_reach_without_yield"] for row in table], label=best_label, **best)
+    style_distance_axes(axes, "P(reached without yielding)", "Reaching each distance without yielding (car not yielding)")
     written += save_figure(figure, out_dir / "fig8_reach_without_yield")
     return written
 

@@ -45,12 +45,13 @@ def plot_model_curves(curves: Mapping[float, Mapping[str, np.ndarray]], out_dir:
     return written
 
 
-def style_distance_axes(axes, ylabel: str, title: str, legend_size: str = "small") -> None:
-    """A probability against the pedestrian's distance, the conflict point on the right (as the paper)."""
+def style_distance_axes(axes, ylabel: str, title: str) -> None:
+    """A probability against the pedestrian's distance, the conflict point on the right (as the
+    paper); the legend beside the axes, where it hides no curve."""
     axes.set_xlabel("pedestrian distance to conflict point (m)")
     axes.set_ylabel(ylabel)
     axes.set_ylim(-0.02, 1.02)
     axes.invert_xaxis()
     axes.set_title(title)
     axes.grid(alpha=0.3)
-    axes.legend(fontsize=legend_size, ncol=2 if legend_size == "x-small" else 1)
+    axes.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)

@@ -197,6 +197,45 @@ def test_fit_command_writes_report_figures_and_tables(tmp_path, capsys):
     assert "fitted: U_crash" in capsys.readouterr().out
 
 
+def test_fit_figures_put_legends_beside_the_axes_and_draw_the_best_fit_in_its_own_colour_with_its_interval(tmp_path, monkeypatch):
+    from matplotlib.colors import to_rgb
+    from matplotlib.font_manager import FontProperties
+
+    from chicken_traffic import plotting
+    from chicken_traffic.fit import plot_fit, yield_table
+
+    figures = []
+    monkeypatch.setattr(plotting, "save_figure", lambda figure, stem: figures.append(figure) or [stem])
+    boxes, slow = model_draws(3.0, 2000, seed=6)
+    result = fit_u_crash(boxes, slow)
+    plot_fit(result, yield_table(result), tmp_path)
+    assert len(figures) == 2
+    for figure in figures:
+        axes = figure.axes[0]
+        legend = axes.get_legend()
+        figure.canvas.draw()
+        assert legend.get_window_extent().x0 >= axes.get_window_extent().x1  # beside the axes, over no curve
+        assert min(text.get_fontsize() for text in legend.get_texts()) >= FontProperties(size="small").get_size_in_points()
+        best = next(line for line in axes.get_lines() if line.get_label().startswith("best fit"))
+        candidates = [line for line in axes.get_lines() if line.get_label().startswith("$U_{crash}$")]
+        distance = lambda a, b: math.dist(to_rgb(a), to_rgb(b))
+        assert all(distance(best.get_color(), line.get_color()) > 0.3 for line in candidates)
+        band = next(c for c in axes.collections if c.get_label().startswith("95% interval"))
+        x, y = band.get_paths()[0].vertices.T
+        for xi, yi in zip(best.get_xdata(), best.get_ydata()):
+            at = y[np.isclose(x, xi)]
+            assert at.min() - 1e-9 <= yi <= at.max() + 1e-9  # the best fit lies inside its interval's band
+    assert len([line for line in figures[0].axes[0].get_lines() if line.get_label().startswith("$U_{crash}$")]) == len(PAPER_CANDIDATES)
+    # Fig. 7's band spans at least the model curves of the interval's two ends
+    x, y = next(c for c in figures[0].axes[0].collections if c.get_label().startswith("95% interval")).get_paths()[0].vertices.T
+    states = np.arange(2, int(boxes.max()) + 1)
+    ends = np.array([diagonal_yield_prob(u, states) for u in result.ci95])
+    for n, low, high in zip(states, ends.min(axis=0), ends.max(axis=0)):
+        at = y[np.isclose(x, n * 0.2)]
+        assert at.min() <= low + 1e-9 and at.max() >= high - 1e-9
+    assert np.ptp(ends, axis=0).max() > 0.01  # the interval is wide enough to see
+
+
 @pytest.mark.parametrize("args, message", [
     (["fit", "missing.csv", "--out", "o"], "missing.csv"),
     (["fit", "data.txt", "--out", "o"], "unknown data format .txt"),
