@@ -14,7 +14,7 @@ from typing import NoReturn
 
 from chicken_traffic.errors import ChickenInputError
 
-COMMANDS = ["solve", "curve", "decide", "fit", "synth", "ros-bridge", "replay", "simulate", "compare"]
+COMMANDS = ["solve", "curve", "decide", "fit", "synth", "ros-bridge", "replay", "simulate", "compare", "sweep"]
 """Modules of :mod:`chicken_traffic.commands`, in ``--help`` order; each has ``register(subparsers)``."""
 
 EXIT_BAD_INPUT = 2

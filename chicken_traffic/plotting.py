@@ -55,3 +55,19 @@ def style_distance_axes(axes, ylabel: str, title: str) -> None:
     axes.set_title(title)
     axes.grid(alpha=0.3)
     axes.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
+
+
+def readable_log_axis(axis) -> None:
+    """Log-scale ticks labelled 1, 2, 5, 10, 20, 50, ... in plain numbers, minor ticks unlabelled:
+    matplotlib's default labels minor ticks too on a short range, where they run into each other."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+    axis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
+    axis.set_minor_formatter(NullFormatter())
+
+
+def outside_legend(figure, handles: list, labels: list[str], title: str | None = None) -> None:
+    """One legend for the whole figure, to the right of every panel (a constrained-layout figure
+    makes room for it), so it covers no curve."""
+    figure.legend(handles, labels, title=title, loc="outside right center", fontsize="small")

@@ -45,17 +45,27 @@ def test_simulate_prints_the_summary(tmp_path, capsys):
 
 
 def test_compare_prints_a_table_and_writes_plots(tmp_path, capsys):
-    assert main(["compare", str(ROOT / "scenarios/crosswalk.toml"), "--policies", "chicken", "always-yield",
-                 "--pedestrians", "assertive", "--pedestrian-demand", "100", "400", "--seeds", "0", "1",
-                 "--duration", "120", "--jobs", "2", "--out", str(tmp_path), "--quiet"]) == 0
+    args = ["compare", str(ROOT / "scenarios/crosswalk.toml"), "--policies", "chicken", "always-yield",
+            "--pedestrians", "assertive", "--pedestrian-demand", "100", "400", "--seeds", "0", "1",
+            "--duration", "120", "--jobs", "2", "--out", str(tmp_path), "--quiet"]
+    assert main(args) == 0
     out = capsys.readouterr().out
     with open(tmp_path / "comparison.csv") as handle:
         table = list(csv.DictReader(handle))
     assert len(table) == 4 and {row["runs"] for row in table} == {"2"}
-    assert "veh delay s" in out and "always-yield" in out
-    for stem in ("comparison", "vehicle_delay"):
+    assert {"vehicle_mean_delay_s_ci95_low", "collisions_per_1000_interactions_ci95_high"} <= set(table[0])
+    assert "veh delay s" in out and "always-yield" in out and "±" in out
+    for stem in ("pareto", "comparison", "vehicle_delay"):
         assert (tmp_path / f"{stem}.png").stat().st_size > 10_000 and (tmp_path / f"{stem}.svg").exists()
-    assert len(list((tmp_path / "runs").glob("*/summary.json"))) == 8
+    assert "![pareto](pareto.png)" in (tmp_path / "report.md").read_text()
+    summaries = sorted(tmp_path.glob("runs/*/summary.json"))
+    assert [p.parent.name for p in summaries][:2] == ["always-yield__assertive__ped100__seed0", "always-yield__assertive__ped100__seed1"]
+    assert len(summaries) == 8 and not list(tmp_path.glob("runs/*/decisions.csv"))
+    written = [p.stat().st_mtime_ns for p in summaries]
+    assert main(args) == 0  # the same comparison again: every run is finished, none is redone
+    assert [p.stat().st_mtime_ns for p in summaries] == written
+    with open(tmp_path / "comparison.csv") as handle:
+        assert list(csv.DictReader(handle)) == table
 
 
 def test_ctrl_c_keeps_what_was_collected(tmp_path):

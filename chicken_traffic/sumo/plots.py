@@ -1,64 +1,221 @@
-"""Comparison figures (PNG + SVG): delays and their price in near misses and collisions."""
+"""A sweep's figures (PNG + SVG): the Pareto view of delay against safety, every metric against
+pedestrian demand, and the Freezing Robot Problem (vehicle delay against demand) on its own.
+
+Each vehicle policy has one colour (by its place in ``VEHICLE_POLICIES``) and marker; with
+[values] keys, each combination of their values is one line of that colour, lighter for earlier
+values and with its own dash. Means over seeds are drawn with their 95% intervals (bands or error
+bars), cut at 0 below since every metric is non-negative; one panel per pedestrian policy, panels
+of one metric share their y range.
+"""
 
 from __future__ import annotations
 
+import itertools
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from chicken_traffic.plotting import pyplot, save_figure
+from chicken_traffic.plotting import outside_legend, pyplot, readable_log_axis, save_figure
+from chicken_traffic.sumo.scenario import VEHICLE_POLICIES
+from chicken_traffic.sumo.sweep import SweepSpec
 
-METRICS = [
-    ("vehicle_mean_delay_s", "vehicle delay (s)"),
-    ("pedestrian_mean_delay_s", "pedestrian delay (s)"),
-    ("near_misses", "near misses per run"),
-    ("collisions", "collisions per run"),
+AGAINST_DEMAND = [
+    ("vehicle_mean_delay_s", "vehicle delay (s)", True),
+    ("pedestrian_mean_delay_s", "pedestrian delay (s)", True),
+    ("near_misses_per_1000_interactions", "near misses\nper 1,000 interactions", False),
+    ("collisions_per_1000_interactions", "collisions\nper 1,000 interactions", False),
 ]
-STYLE = {"chicken": ("tab:orange", "o"), "sumo-default": ("tab:gray", "s"), "always-yield": ("tab:blue", "^"),
-         "never-yield": ("tab:red", "v")}
+"""The panels of ``comparison``: metric, axis label, logarithmic (delays span orders of magnitude)."""
+PARETO = ("vehicle_mean_delay_s", "collisions_per_1000_interactions")
+"""The Pareto view's x and y."""
+MARKERS = "osD^vP*Xh<>"
+DASHES = ["-", "--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)), (0, (1, 3))]
+DEMAND_LABEL = "pedestrian demand (per hour per route)"
 
 
-def _panel(axes, rows: list[dict[str, Any]], pedestrian_policy: str, metric: str) -> None:
-    policies = sorted({r["policy"] for r in rows}, key=lambda p: list(STYLE).index(p) if p in STYLE else 99)
-    for policy in policies:
-        points = sorted((r["pedestrians_per_hour"], r[metric]) for r in rows
-                        if r["policy"] == policy and r["pedestrian_policy"] == pedestrian_policy)
-        color, marker = STYLE.get(policy, (None, "."))
-        axes.plot([p[0] for p in points], [p[1] for p in points], marker=marker, color=color, label=policy)
-    if metric.endswith("delay_s"):
-        axes.set_yscale("log")  # always-yield's freeze is hundreds of times the others' delay
-    axes.grid(alpha=0.3, which="both")
+@dataclass(frozen=True)
+class Series:
+    """One line: a vehicle policy with one combination of [values], drawn in one style."""
+
+    policy: str
+    values: tuple[Any, ...]
+    values_label: str
+    """The varied [values] of the line, ``key=value, ...`` (empty without any)."""
+    color: tuple[float, float, float]
+    shade: float
+    """How much lighter than the policy's colour (0: the colour itself)."""
+    marker: str
+    dash: Any
+
+    def points(self, rows: list[dict[str, Any]], pedestrian_policy: str, columns: list[str]) -> list[dict[str, Any]]:
+        """The line's rows for one pedestrian policy, by demand, only those with complete runs."""
+        mine = [r for r in rows if r["policy"] == self.policy and r["pedestrian_policy"] == pedestrian_policy
+                and tuple(r[c] for c in columns) == self.values and r["runs"]]
+        return sorted(mine, key=lambda r: r["pedestrians_per_hour"])
 
 
-def plot_comparison(rows: list[dict[str, Any]], out_dir: Path, scenario: str) -> list[Path]:
-    """``comparison``: every metric against pedestrian demand, one column per pedestrian policy;
-    ``vehicle_delay``: the Freezing Robot Problem on its own (vehicle delay against demand)."""
+def _text(value: Any, width: int = 24) -> str:
+    """A value as a label: numbers in ``:g``; long text (a net's path) by its end, so the legend stays narrow."""
+    text = f"{value:g}" if isinstance(value, float) else str(value)
+    return text if len(text) <= width else "…" + text[-(width - 1):]
+
+
+def _lighter(color: tuple[float, float, float], share: float) -> tuple[float, float, float]:
+    """``color`` mixed with ``share`` of white."""
+    return tuple(c + (1.0 - c) * share for c in color)
+
+
+def series(spec: SweepSpec) -> list[Series]:
+    """Every line of a sweep's figures: a policy's colour and marker, a [values] combination's lightness and dash."""
+    from matplotlib.colors import to_rgb
+
+    combinations = list(itertools.product(*spec.values.values()))
+    varied = [i for i, values in enumerate(spec.values.values()) if len(values) > 1]  # one value: not worth a label
+    lines = []
+    for policy in spec.policies:
+        index = VEHICLE_POLICIES.index(policy)
+        base = to_rgb(f"C{index % 10}")
+        for k, combination in enumerate(combinations):
+            share = 0.55 * (1 - k / (len(combinations) - 1)) if len(combinations) > 1 else 0.0
+            label = ", ".join(f"{spec.value_columns[i]}={_text(combination[i])}" for i in varied)
+            lines.append(Series(policy, combination, label, _lighter(base, share), share, MARKERS[index % len(MARKERS)],
+                                DASHES[k % len(DASHES)]))
+    return lines
+
+
+def _legend_handles(spec: SweepSpec, lines: list[Series]) -> tuple[list, list[str]]:
+    """One entry per policy (its colour and marker) and, with [values], one per combination (its dash and shade)."""
+    from matplotlib.lines import Line2D
+
+    handles, labels = [], []
+    for line in lines:
+        if line.shade == 0.0:  # the policy's own colour: its last combination
+            handles.append(Line2D([], [], color=line.color, marker=line.marker))
+            labels.append(line.policy)
+    for line in lines:
+        if line.policy == lines[0].policy and line.values_label:
+            handles.append(Line2D([], [], color=_lighter((0.2, 0.2, 0.2), line.shade), linestyle=line.dash))
+            labels.append(line.values_label)
+    return handles, labels
+
+
+def _demand_axis(axes, demands: list[float]) -> None:
+    """Demand on a logarithmic axis (symlog with a zero demand) labelled at the swept demands only."""
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullLocator
+
+    positive = [d for d in demands if d > 0]
+    if len(positive) == len(demands):
+        axes.set_xscale("log")
+    else:
+        axes.set_xscale("symlog", linthresh=min(positive, default=1.0))
+    axes.xaxis.set_major_locator(FixedLocator(demands))
+    axes.xaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
+    axes.xaxis.set_minor_locator(NullLocator())
+
+
+def _drawn(lines: list[Series], rows: list[dict[str, Any]], pedestrian_policy: str, spec: SweepSpec,
+           metrics: list[str]) -> Iterator[tuple[Series, list[dict[str, Any]], bool]]:
+    """Each line's points in one panel and whether its interval is drawn: not when an earlier line
+    of its policy has the same ``metrics`` (a [values] key the policy ignores), so identical bands do not stack."""
+    seen = set()
+    for line in lines:
+        points = line.points(rows, pedestrian_policy, spec.value_columns)
+        means = (line.policy, *(p[m] for p in points for m in metrics))
+        yield line, points, means not in seen
+        seen.add(means)
+
+
+def _band(axes, line: Series, points: list[dict[str, Any]], metric: str, interval: bool) -> None:
+    """The line of a metric's means against demand and (with ``interval``) its 95% band, or its
+    error bar for a single demand (a band needs two)."""
+    x, y = [p["pedestrians_per_hour"] for p in points], [p[metric] for p in points]
+    if interval and len(points) == 1:
+        axes.errorbar(x, y, yerr=_error_bars(points, metric), color=line.color, marker=line.marker, capsize=3, markersize=4)
+        return
+    axes.plot(x, y, color=line.color, marker=line.marker, linestyle=line.dash, markersize=4)
+    if interval:
+        low, high = [max(p[f"{metric}_ci95_low"], 0.0) for p in points], [p[f"{metric}_ci95_high"] for p in points]
+        axes.fill_between(x, low, high, color=line.color, alpha=0.15, linewidth=0)
+
+
+def _panels_against_demand(spec: SweepSpec, rows: list[dict[str, Any]], metrics: list[tuple[str, str, bool]], title: str):
+    """A figure of ``metrics`` (rows) against demand, one column per pedestrian policy."""
     plt = pyplot()
-    pedestrian_policies = sorted({r["pedestrian_policy"] for r in rows})
-    written = []
-    figure, grid = plt.subplots(len(METRICS), len(pedestrian_policies), figsize=(4.2 * len(pedestrian_policies), 2.6 * len(METRICS)),
-                                squeeze=False, sharex=True)
-    for column, pedestrian_policy in enumerate(pedestrian_policies):
-        for row_index, (metric, label) in enumerate(METRICS):
-            axes = grid[row_index][column]
-            _panel(axes, rows, pedestrian_policy, metric)
-            if column == 0:
+    lines = series(spec)
+    columns = spec.pedestrian_policies
+    figure, grid = plt.subplots(len(metrics), len(columns), figsize=(3.6 * len(columns) + 2.4, 2.5 * len(metrics) + 1.0),
+                                squeeze=False, sharex=True, sharey="row", layout="constrained")
+    for c, pedestrian_policy in enumerate(columns):
+        for r, (metric, label, log) in enumerate(metrics):
+            axes = grid[r][c]
+            for line, points, interval in _drawn(lines, rows, pedestrian_policy, spec, [metric]):
+                _band(axes, line, points, metric, interval)
+            if log and any(r[metric] > 0 for r in rows):  # all zero (no delay at all) has no log scale
+                axes.set_yscale("log")
+                readable_log_axis(axes.yaxis)
+            _demand_axis(axes, list(spec.pedestrian_demand))
+            axes.grid(alpha=0.3, which="both")
+            if c == 0:
                 axes.set_ylabel(label)
-            if row_index == 0:
+            if r == 0:
                 axes.set_title(f"pedestrians: {pedestrian_policy}")
-            if row_index == len(METRICS) - 1:
-                axes.set_xlabel("pedestrian demand (per hour per route)")
-    grid[0][0].legend(fontsize="small", title="vehicles")
-    figure.suptitle(f"{scenario}: vehicle policies against pedestrian demand (means over seeds)", y=1.01)
-    written += save_figure(figure, out_dir / "comparison")
+            if r == len(metrics) - 1:
+                axes.set_xlabel(DEMAND_LABEL)
+    figure.suptitle(title)
+    outside_legend(figure, *_legend_handles(spec, lines), title="vehicles")
+    return figure
 
-    figure, grid = plt.subplots(1, len(pedestrian_policies), figsize=(4.6 * len(pedestrian_policies), 3.6), squeeze=False, sharey=True)
-    for column, pedestrian_policy in enumerate(pedestrian_policies):
-        axes = grid[0][column]
-        _panel(axes, rows, pedestrian_policy, "vehicle_mean_delay_s")
+
+def _error_bars(points: list[dict[str, Any]], metric: str) -> list[list[float]]:
+    """``[below, above]`` the means: the 95% interval as error bar lengths, cut at 0 below; 0 where
+    there is none (one seed), which draws no bar."""
+    below = [min(p[metric] - p[f"{metric}_ci95_low"], p[metric]) for p in points]
+    above = [p[f"{metric}_ci95_high"] - p[metric] for p in points]
+    return [[value if math.isfinite(value) else 0.0 for value in side] for side in (below, above)]
+
+
+def _pareto(spec: SweepSpec, rows: list[dict[str, Any]]):
+    """Mean vehicle delay (x) against collisions per 1,000 interactions (y), a line per policy
+    through the demands (markers grow with demand), error bars of both 95% intervals."""
+    plt = pyplot()
+    lines = series(spec)
+    columns = spec.pedestrian_policies
+    figure, grid = plt.subplots(1, len(columns), figsize=(4.4 * len(columns) + 2.4, 4.2), squeeze=False, sharex=True,
+                                sharey=True, layout="constrained")
+    demands = sorted(spec.pedestrian_demand)
+    size = lambda demand: 3 + 6 * demands.index(demand) / max(len(demands) - 1, 1)
+    for c, pedestrian_policy in enumerate(columns):
+        axes = grid[0][c]
+        for line, points, interval in _drawn(lines, rows, pedestrian_policy, spec, list(PARETO)):
+            x, y = ([p[m] for p in points] for m in PARETO)
+            bars = {"xerr": _error_bars(points, PARETO[0]), "yerr": _error_bars(points, PARETO[1])} if interval else {}
+            axes.errorbar(x, y, **bars, color=line.color, ecolor=_lighter(line.color, 0.4), linestyle=line.dash, linewidth=1.2,
+                          elinewidth=0.8, capsize=2)
+            for p, xi, yi in zip(points, x, y):
+                axes.plot([xi], [yi], marker=line.marker, color=line.color, markersize=size(p["pedestrians_per_hour"]))
+        axes.set_xscale("log")
+        readable_log_axis(axes.xaxis)
+        axes.grid(alpha=0.3, which="both")
         axes.set_title(f"pedestrians: {pedestrian_policy}")
-        axes.set_xlabel("pedestrian demand (per hour per route)")
-    grid[0][0].set_ylabel("vehicle delay (s)")
-    grid[0][0].legend(fontsize="small", title="vehicles")
-    figure.suptitle("The Freezing Robot Problem: always-yield delay grows with pedestrian demand", y=1.03)
-    written += save_figure(figure, out_dir / "vehicle_delay")
+        axes.set_xlabel("mean vehicle delay (s)")
+    grid[0][0].set_ylabel("collisions per 1,000 interactions")
+    demand_text = " → ".join(_text(d) for d in demands)
+    figure.suptitle(f"{spec.scenario.name}: delay against safety\n"
+                    f"markers grow with pedestrian demand ({demand_text} per hour); bars: 95% intervals")
+    outside_legend(figure, *_legend_handles(spec, lines), title="vehicles")
+    return figure
+
+
+def plot_study(rows: list[dict[str, Any]], spec: SweepSpec, out_dir: Path) -> list[Path]:
+    """``pareto``, ``comparison`` (every metric against demand) and ``vehicle_delay``, PNG and SVG each."""
+    name = spec.scenario.name
+    written = save_figure(_pareto(spec, rows), out_dir / "pareto")
+    written += save_figure(_panels_against_demand(spec, rows, AGAINST_DEMAND,
+                                                  f"{name}: vehicle policies against pedestrian demand (means over seeds, 95% intervals)"),
+                           out_dir / "comparison")
+    written += save_figure(_panels_against_demand(spec, rows, AGAINST_DEMAND[:1],
+                                                  "The Freezing Robot Problem: vehicle delay against pedestrian demand"),
+                           out_dir / "vehicle_delay")
     return written
