@@ -10,8 +10,9 @@ of these holds for every pedestrian it meets:
 - **(c) keep the option**: after one more reaction time at that speed it can still stop short of the
   zone at its maximum deceleration.
 
-Otherwise it brakes to stop ``stop_margin`` before the zone: at its comfortable deceleration if that
-still suffices (``brake``), else at its maximum (``emergency``: the crash cell of the game reached
+Otherwise it brakes: at its comfortable deceleration if that still stops it before the zone (``brake``;
+it keeps the option with ``stop_margin`` to spare, and eats into that margin only when braking), else
+at its maximum (``emergency``: the crash cell of the game reached
 without contact, as the paper's dead-man's handle). A vehicle that can no longer stop before the zone
 is ``committed``: it clears the crossing at the commanded speed instead of braking onto it, unless
 the pedestrian is already in the band, when it brakes at its maximum.
@@ -31,8 +32,9 @@ The pedestrian assumption (``assumption``):
 
 - ``"walking"`` (default): a pedestrian never moves toward the band faster than its FAST speed (a
   standing one may set off at any moment: standing still earns no credit); one walking inside the
-  band (faster than ``standing_speed``) walks on across it at no less than its present speed; one
-  past the band does not come back.
+  band (faster than ``standing_speed``) walks on across it at no less than ``min(its present speed,
+  walk_on_fraction * FAST)`` (by default half its FAST speed: the game's SLOW); one past the band
+  does not come back.
 - ``"worst-case"`` (RSS-like): any pedestrian may head for the band at its FAST speed at once, from
   wherever it is, and may stop inside it: only (a) and (c) count.
 
@@ -52,6 +54,7 @@ Invariants (property-tested):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -63,6 +66,10 @@ STATES = (FREE, KEEP_OPTION, BRAKE, EMERGENCY, COMMITTED)
 ASSUMPTIONS = ("walking", "worst-case")
 INFINITE_TIME = 1e9
 """Seconds standing for "never" (finite, so that comparisons and sums stay warning-free)."""
+WALK_ON_FRACTION = 0.5
+"""A pedestrian walking in the band is assumed to keep at least this share of its FAST speed (SLOW)."""
+STANDING_SPEED_MPS = 0.1
+"""A pedestrian slower than this stands: it earns no credit for walking out of the band."""
 DISTANCE_LIMIT, SPEED_LIMIT, MIN_FAST_SPEED = 1e6, 1e3, 1e-3
 """Inputs beyond these (m, m/s) are not measurements: they count as missing and fail safe."""
 
@@ -78,7 +85,8 @@ def default_config() -> dict[str, Any]:
         "max_decel_mps2": 9.0,  # SUMO's default vType emergencyDecel
         "reaction_s": None,  # None: one decision period
         "stop_margin_m": 1.0,
-        "standing_speed_mps": 0.1,
+        "standing_speed_mps": STANDING_SPEED_MPS,
+        "walk_on_fraction": WALK_ON_FRACTION,
         "assumption": "walking",
     }
 
@@ -94,6 +102,8 @@ class EnvelopeDecision:
     """One of :data:`STATES` per pair."""
     can_stop: np.ndarray
     """The vehicle could still stop before the zone at its maximum deceleration (fault attribution)."""
+    pedestrian_inside: np.ndarray
+    """The pedestrian is inside the band now (or unseen, which counts the same)."""
 
     def __len__(self) -> int:
         return len(self.cap)
@@ -130,8 +140,9 @@ def time_to_cover(distance: np.ndarray, speed: np.ndarray, target: np.ndarray, a
 def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: Any, vehicle_speed: Any,
              pedestrian_near: Any, pedestrian_far: Any, pedestrian_speed: Any, pedestrian_fast_speed: Any, *,
              period: float, comfort_decel_mps2: float = 4.5, max_decel_mps2: float = 9.0,
-             reaction_s: float | None = None, stop_margin_m: float = 1.0, standing_speed_mps: float = 0.1,
-             assumption: str = "walking", accel: Any = 0.0) -> EnvelopeDecision:
+             reaction_s: float | None = None, stop_margin_m: float = 1.0, standing_speed_mps: float = STANDING_SPEED_MPS,
+             assumption: str = "walking", walk_on_fraction: float = WALK_ON_FRACTION, accel: Any = 0.0,
+             max_accel_mps2: float = math.inf) -> EnvelopeDecision:
     """Cap the game's ``command`` (m/s), itself at most ``desired`` (the speed the game modulates),
     for each pair (see the module docstring for the rule).
 
@@ -139,10 +150,14 @@ def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: An
     command it is already following: a faster draw of the game must not undo an earlier guarantee);
     where one holds there, the cap is that speed. Every array argument broadcasts to (K,).
     ``period``: the decision period (s), over which a brake lowers the speed by ``decel * period``;
-    ``reaction_s`` defaults to it.
+    ``reaction_s`` defaults to it. ``accel``: the acceleration credited for clearing first (0: none);
+    ``max_accel_mps2``: the most the vehicle can accelerate (a physical bound: how soon it can
+    arrive; infinite by default, the conservative choice).
     """
     if assumption not in ASSUMPTIONS:
         raise ValueError(f"assumption must be one of {', '.join(ASSUMPTIONS)}, got {assumption!r}")
+    if not 0.0 < walk_on_fraction <= 1.0:
+        raise ValueError(f"walk_on_fraction must be in (0, 1], got {walk_on_fraction!r}")
     arrays = np.broadcast_arrays(*(np.atleast_1d(np.asarray(a, dtype=float)) for a in (
         command, desired, vehicle_distance, clear_length, vehicle_speed, pedestrian_near, pedestrian_far,
         pedestrian_speed, pedestrian_fast_speed, accel)))
@@ -166,19 +181,21 @@ def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: An
     walking = assumption == "walking"
     if walking:
         enter = np.where(past, INFINITE_TIME, np.where(inside, 0.0, near / fast))
-        leave = np.where(inside & walking_on, far / np.where(walking_on, walk, 1.0), INFINITE_TIME)
+        walk_on = np.minimum(walk, walk_on_fraction * fast)
+        leave = np.where(inside & walking_on, far / np.where(walking_on, walk_on, 1.0), INFINITE_TIME)
     else:
         enter = np.where(inside, 0.0, np.where(past, -far, near) / fast)
         leave = np.full(len(d), INFINITE_TIME)
     enter = np.where(seen, enter, 0.0)
     room = d - stop_margin_m
 
+    surge = min(max_accel_mps2, 1e6)  # how fast the speed can rise (finite, for the arithmetic)
+
     def holds(speed: np.ndarray) -> np.ndarray:
         """(a), (b) or (c) with ``speed`` commanded for the next reaction time."""
-        fastest = np.maximum(v, speed)
+        fastest = np.maximum(v, np.minimum(speed, v + surge * reaction))
         clear_first = time_to_cover(d + clear, v, speed, accel) < enter
-        arrive = np.where(d > 0, d / np.where(fastest > 0, fastest, 1.0), 0.0)
-        arrive = np.where((fastest <= 0) & (d > 0), INFINITE_TIME, arrive)
+        arrive = time_to_cover(d, v, np.maximum(v, speed), surge)  # the earliest it can be there
         pedestrian_first = inside & (leave < arrive)
         keep_option = room - fastest * reaction >= stopping_distance(fastest, max_decel_mps2)
         return clear_first, pedestrian_first | keep_option
@@ -191,7 +208,7 @@ def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: An
     keep_speed = known & ~free & ~keep_command & np.logical_or(*holds(hold_speed))
 
     can_stop = known & (d >= stopping_distance(v, max_decel_mps2))
-    comfortable = known & (room >= stopping_distance(v, comfort_decel_mps2))
+    comfortable = known & (d >= stopping_distance(v, comfort_decel_mps2))  # stops before the zone, if into the margin
     committed = known & ~can_stop & ~inside  # too late to stop before the zone: clear it, do not slow onto it
     state = np.select([free, keep_command | keep_speed, comfortable, committed], [FREE, KEEP_OPTION, BRAKE, COMMITTED], EMERGENCY)
     cap = np.select(
@@ -200,4 +217,26 @@ def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: An
         np.maximum(v - max_decel_mps2 * period, 0.0),
     )
     cap = np.where(state == COMMITTED, cap, np.minimum(cap, command))  # a brake never exceeds a slower command
-    return EnvelopeDecision(cap=cap, state=state.astype(object), can_stop=can_stop)
+    return EnvelopeDecision(cap=cap, state=state.astype(object), can_stop=can_stop, pedestrian_inside=inside)
+
+
+def slowest_per_agent(agents: np.ndarray, speeds: np.ndarray, committed: np.ndarray | None = None,
+                      pedestrian_inside: np.ndarray | None = None) -> dict[Any, float]:
+    """One speed per agent from its pairs' speeds (NaN: the pair sets none): the slowest.
+
+    The one exception is commitment (``committed``, the envelope's state per pair): a vehicle that
+    can no longer stop before one pedestrian's zone clears it, so the pairs whose pedestrian is
+    outside the band (``pedestrian_inside`` False) do not make it brake onto that crossing; a
+    pedestrian inside the band still binds. Every adapter resolves several conflicts with this.
+    """
+    agents, speeds = np.asarray(agents), np.asarray(speeds, dtype=float)
+    given = ~np.isnan(speeds)
+    if committed is not None and pedestrian_inside is not None:
+        committed = np.asarray(committed, dtype=bool) & given
+        agent_committed = {agent for agent, flag in zip(agents.tolist(), committed.tolist()) if flag}
+        clearing = np.array([agent in agent_committed for agent in agents.tolist()], dtype=bool)
+        given &= ~clearing | committed | np.asarray(pedestrian_inside, dtype=bool)
+    slowest: dict[Any, float] = {}
+    for agent, speed in zip(agents[given].tolist(), speeds[given].tolist()):
+        slowest[agent] = min(speed, slowest.get(agent, speed))
+    return slowest

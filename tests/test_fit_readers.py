@@ -199,7 +199,9 @@ def test_fits_the_decisions_of_the_sumo_openpodcar_scenario(tmp_path):
     """The SUMO runner's real decisions.csv (libsumo, the paper's layout) goes through the fit."""
     from chicken_traffic.cli import main
 
-    scenario = Path(__file__).resolve().parents[1] / "scenarios" / "openpodcar.toml"
+    shipped = Path(__file__).resolve().parents[1] / "scenarios" / "openpodcar.toml"
+    scenario = tmp_path / "openpodcar.toml"  # the paper's pure model: the game's decisions as they are
+    scenario.write_text('safety = "none"\n' + shipped.read_text())
     out = tmp_path / "sumo"
     # 240 trials: enough interesting states for the fit to see the pedestrians' configured 3 s
     assert main(["simulate", str(scenario), "--duration", "14400", "--seed", "0", "--out", str(out), "--quiet"]) == 0

@@ -48,10 +48,13 @@ def test_the_option_to_stop_is_kept_to_the_last_period():
 
 
 def test_comfortable_braking_where_it_still_suffices():
-    # 5 m/s, 4.5 m out: (c) needs 1 + 2.5 + 25/18 = 4.89 m; comfortable braking 1 + 25/9 = 3.78 m
+    # 5 m/s, 4.5 m out: (c) needs 1 + 2.5 + 25/18 = 4.89 m; comfortable braking stops in 25/9 = 2.78 m
     assert one(5.0, 4.5, 5.0, 0.5, 2.8) == (BRAKE, pytest.approx(5.0 - 4.5 * 0.5), True)
     assert one(5.0, 4.9, 5.0, 0.5, 2.8)[0] == KEEP_OPTION
-    assert one(5.0, 3.7, 5.0, 0.5, 2.8)[0] == EMERGENCY
+    assert one(5.0, 2.8, 5.0, 0.5, 2.8)[0] == BRAKE  # into the 1 m margin, but before the zone
+    assert one(5.0, 2.7, 5.0, 0.5, 2.8) == (EMERGENCY, pytest.approx(5.0 - 9.0 * 0.5), True)  # 25/18 = 1.39 m at 9 m/s^2
+    # standing at the line for a person standing in the band: holding (a brake), no emergency
+    assert one(FAST_CAR, 0.3, 0.0, -1.0, 1.0, walk=0.0) == (BRAKE, 0.0, True)
 
 
 def test_a_faster_draw_does_not_undo_the_option_kept_at_the_present_speed():
@@ -60,7 +63,8 @@ def test_a_faster_draw_does_not_undo_the_option_kept_at_the_present_speed():
 
 
 def test_a_pedestrian_walking_out_of_the_band_before_the_car_arrives():
-    # inside the band, 0.5 m from leaving at 1.3 m/s: gone in 0.38 s; the car arrives in 15 / 13.89 = 1.08 s
+    # inside the band, 0.5 m from leaving at no less than half of 1.3 m/s: gone in 0.77 s; the car
+    # arrives in 15 / 13.89 = 1.08 s
     assert one(FAST_CAR, 15.0, FAST_CAR, -1.0, 0.5) == (KEEP_OPTION, FAST_CAR, True)
     # the RSS-like worst case gives no such credit (it may stop in the band): (c) fails at 15 m
     assert one(FAST_CAR, 15.0, FAST_CAR, -1.0, 0.5, assumption="worst-case") == (EMERGENCY, pytest.approx(9.39), True)
@@ -113,17 +117,17 @@ def inside_during(start: float, speed: float, low: float, high: float) -> tuple[
 
 
 @settings(max_examples=150)
-@given(data=st.data(), assumption=st.sampled_from(["walking", "worst-case"]), credit=st.booleans(),
+@given(data=st.data(), assumption=st.sampled_from(["walking", "worst-case"]), credit=st.booleans(), bound=st.booleans(),
        desired=st.floats(1.0, 20.0), fast=st.floats(0.5, 2.5), decel=st.floats(2.0, 6.0), extra=st.floats(1.0, 2.0),
        near=st.floats(0.2, 25.0), slack=st.floats(0.0, 60.0))
-def test_no_contact_while_the_pedestrian_respects_the_assumption(data, assumption, credit, desired, fast, decel, extra,
-                                                                  near, slack):
+def test_no_contact_while_the_pedestrian_respects_the_assumption(data, assumption, credit, bound, desired, fast, decel,
+                                                                  extra, near, slack):
     """A car following the envelope (SUMO's timing: a command is the next step's speed, acceleration
     limited, braking as commanded) and a pedestrian moving as the assumption allows, chosen by
     hypothesis step by step, with the game drawing FAST or SLOW at random: never both in their zones."""
     max_decel = decel * extra
     options = dict(period=PERIOD, comfort_decel_mps2=decel, max_decel_mps2=max_decel, stop_margin_m=1.0,
-                   assumption=assumption, accel=ACCEL if credit else 0.0)
+                   assumption=assumption, accel=ACCEL if credit else 0.0, max_accel_mps2=ACCEL if bound else math.inf)
     # start where the option to stop is kept: (c) at the desired speed, plus some slack
     d = 1.0 + desired * PERIOD + desired**2 / (2 * max_decel) + slack
     v, y, walk = desired, -near, 0.0  # the band is (0, BAND) on the pedestrian's path
@@ -137,8 +141,8 @@ def test_no_contact_while_the_pedestrian_respects_the_assumption(data, assumptio
             new_walk = data.draw(st.floats(-fast, fast))
         elif past:
             new_walk = data.draw(st.floats(0.0, fast))  # does not come back
-        elif in_band and walk > 0.1:
-            new_walk = data.draw(st.floats(walk, max(walk, fast)))  # walks on at no less than its speed
+        elif in_band and walk >= 0.1:  # walks on at no less than min(its speed, half its FAST speed)
+            new_walk = data.draw(st.floats(min(walk, fast / 2), fast))
         else:
             new_walk = data.draw(st.floats(-fast, fast))
         car = inside_during(-d, new_v, 0.0, ZONE + LENGTH)  # the front from the zone's near edge to the back past it

@@ -19,6 +19,7 @@ DECISION_KEYS = ["time_s", "interaction_id", "vehicle_id", "pedestrian_id", "veh
                  "vehicle_action", "pedestrian_action"]
 # One car, one person per minute on the crosswalk, timed to meet at the crossing.
 TRIAL = """net = "crosswalk"
+safety = "{safety}"
 duration_s = 40
 lookahead_s = 20
 pass_time_s = "bodies"
@@ -52,9 +53,10 @@ def steps(decisions):
             if abs(float(b["time_s"]) - float(a["time_s"]) - 0.5) < 1e-9]
 
 
-def trial(tmp_path, speed, start, delay, box):
-    path = tmp_path / f"trial-{speed}-{delay}.toml"
-    path.write_text(TRIAL.format(speed=speed, start=start, delay=delay, box=box))
+def trial(tmp_path, speed, start, delay, box, safety="none"):
+    """One car and one person timed to meet; the paper's pure model unless ``safety`` says otherwise."""
+    path = tmp_path / f"trial-{speed}-{delay}-{safety}.toml"
+    path.write_text(TRIAL.format(speed=speed, start=start, delay=delay, box=box, safety=safety))
     return load_scenario(path)
 
 
@@ -62,7 +64,7 @@ def trial(tmp_path, speed, start, delay, box):
 def pod_runs(tmp_path_factory):
     out = tmp_path_factory.mktemp("pod")
     # 80 trials: pedestrians with the fitted 3 s rarely yield, and the SLOW steps need a sample
-    scenario = load_scenario(SCENARIOS / "openpodcar.toml").with_overrides(duration_s=4800.0)
+    scenario = load_scenario(SCENARIOS / "openpodcar.toml").with_overrides(duration_s=4800.0, safety="none")
     return {pedestrians: (simulate(scenario, "chicken", pedestrians, out / pedestrians, progress=False), out / pedestrians)
             for pedestrians in ("assertive", "chicken")}
 
@@ -109,13 +111,16 @@ def test_sumo_default_brakes_for_the_pedestrian_where_chicken_holds_its_speed(tm
     # the person steps onto the zebra as the car arrives (SUMO measured: with a delay of 4 s or less
     # its own vehicle only slows, the person is across before the car is there)
     scenario = trial(tmp_path, 5.0, 60.0, 6.0, 2.5)
-    minimum = {}
-    for policy in ("sumo-default", "chicken"):
-        simulate(scenario, policy, "assertive", tmp_path / policy, progress=False)
-        (interaction,) = rows(tmp_path / policy / "interactions.csv")
-        minimum[policy] = float(interaction["vehicle_min_speed_mps"])
-    assert minimum["sumo-default"] < 0.3 * 5.0  # SUMO's pedestrian priority: (nearly) stops
-    assert minimum["chicken"] >= 0.5 * 5.0 - 1e-6  # the game never goes below SLOW = half the desired speed
+    interaction = {}
+    for name, policy, safety in (("sumo", "sumo-default", "none"), ("pure", "chicken", "none"), ("safe", "chicken", "envelope")):
+        simulate(scenario.with_overrides(safety=safety), policy, "assertive", tmp_path / name, progress=False)
+        (interaction[name],) = rows(tmp_path / name / "interactions.csv")
+    minimum = {name: float(row["vehicle_min_speed_mps"]) for name, row in interaction.items()}
+    assert minimum["sumo"] < 0.3 * 5.0 and interaction["sumo"]["collision"] == "0"  # SUMO's pedestrian priority: stops
+    # the pure game never goes below SLOW = half the desired speed, and here it runs the person down
+    assert minimum["pure"] >= 0.5 * 5.0 - 1e-6 and interaction["pure"]["collision"] == "1"
+    # beneath the same game, the envelope stops the car for the person on the zebra
+    assert minimum["safe"] < 0.3 and interaction["safe"]["collision"] == "0" and interaction["safe"]["passed_first"] == "pedestrian"
 
 
 @pytest.mark.parametrize("delay, stops", [(4.0, True), (10.0, False)])

@@ -29,6 +29,8 @@ class Conflict:
     point: tuple[float, float]
     half_width: float
     """Half the crossing's width (m): how far before the conflict point the crossing starts."""
+    direction: tuple[float, float] = (1.0, 0.0)
+    """Unit vector of the vehicle's path at the conflict point (pedestrians are placed against it)."""
 
 
 @dataclass
@@ -46,6 +48,8 @@ class ConflictMap:
     crossing_ids: list[str] = field(default_factory=list)
     reach: dict[str, tuple[float, float, float]] = field(default_factory=dict)
     """crossing -> (x, y, r): its middle and half its length; every conflict point lies within r of it."""
+    ends: dict[str, tuple[tuple[float, float], tuple[float, float]]] = field(default_factory=dict)
+    """crossing -> the first and last points of its centre line (where people step on and off it)."""
     junctions: dict[str, tuple[float, float, float]] = field(default_factory=dict)
     """junction with crossings -> (x, y, r): every point of its crossings lies within r of (x, y)."""
     net: object = None
@@ -127,6 +131,7 @@ def build_conflict_map(net_path: Path) -> ConflictMap:
         raise ChickenInputError(f"net file {net_path} could not be read by sumolib: {exc}") from None
     by_node: dict[str, list[tuple[str, np.ndarray, float]]] = {}
     reach: dict[str, tuple[float, float, float]] = {}
+    ends: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {}
     for crossing_id in crossing_edges:
         edge = net.getEdge(crossing_id)
         lane = edge.getLanes()[0]
@@ -134,12 +139,13 @@ def build_conflict_map(net_path: Path) -> ConflictMap:
         by_node.setdefault(edge.getFromNode().getID(), []).append((crossing_id, shape, lane.getWidth() / 2))
         middle = (shape[0] + shape[-1]) / 2
         reach[crossing_id] = (float(middle[0]), float(middle[1]), float(np.max(np.hypot(*(shape - middle).T))))
+        ends[crossing_id] = ((float(shape[0][0]), float(shape[0][1])), (float(shape[-1][0]), float(shape[-1][1])))
     junctions = {}
     for node_id, node_crossings in by_node.items():
         x, y = net.getNode(node_id).getCoord()[:2]
         radius = max(float(np.max(np.hypot(shape[:, 0] - x, shape[:, 1] - y))) for _, shape, _ in node_crossings)
         junctions[node_id] = (float(x), float(y), radius)
-    table = ConflictMap(crossing_ids=sorted(crossing_edges), net=net, reach=reach, junctions=junctions)
+    table = ConflictMap(crossing_ids=sorted(crossing_edges), net=net, reach=reach, ends=ends, junctions=junctions)
     for edge in net.getEdges(withInternal=False):
         node_crossings = by_node.get(edge.getToNode().getID())
         if not node_crossings or not edge.allows("passenger"):
@@ -160,12 +166,13 @@ def _add_path(table: ConflictMap, lane, connection, net, node_crossings) -> None
             offset = _intersection(np.asarray(piece.getShape(), dtype=float), shape[0], shape[-1])
             if offset is not None:
                 s = float(start + offset)
-                found.append((s, Conflict(crossing_id, s, _point_at(piece.getShape(), offset), half_width)))
+                point, direction = _point_at(piece.getShape(), offset)
+                found.append((s, Conflict(crossing_id, s, point, half_width, direction)))
                 break
     if not found:
         return
     found.sort(key=lambda item: item[0])
-    shifted = lambda shift: [Conflict(c.crossing, c.offset - shift, c.point, c.half_width) for _, c in found]
+    shifted = lambda shift: [Conflict(c.crossing, c.offset - shift, c.point, c.half_width, c.direction) for _, c in found]
     table.approach.setdefault((lane.getID(), connection.getTo().getID()), []).extend(shifted(0.0))
     for piece, start in zip(path[1:-1], starts[1:-1]):
         table.internal.setdefault(piece.getID(), []).extend(shifted(float(start)))
@@ -173,10 +180,15 @@ def _add_path(table: ConflictMap, lane, connection, net, node_crossings) -> None
     table.exit.setdefault(exit_key, []).extend(shifted(float(starts[-1])))
 
 
-def _point_at(shape, offset: float) -> tuple[float, float]:
-    """The point at arc length ``offset`` along polyline ``shape`` (clamped to its ends)."""
+def _point_at(shape, offset: float) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The point at arc length ``offset`` along polyline ``shape`` (clamped to its ends) and the unit
+    direction of the segment it lies on."""
     points = np.asarray(shape, dtype=float)
-    cumulative = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(points, axis=0).T))])
+    steps = np.diff(points, axis=0)
+    lengths = np.hypot(*steps.T)
+    cumulative = np.concatenate([[0.0], np.cumsum(lengths)])
     x = np.interp(offset, cumulative, points[:, 0])
     y = np.interp(offset, cumulative, points[:, 1])
-    return (float(x), float(y))
+    segment = int(np.clip(np.searchsorted(cumulative, offset, side="right") - 1, 0, len(steps) - 1))
+    direction = steps[segment] / max(lengths[segment], 1e-12)
+    return (float(x), float(y)), (float(direction[0]), float(direction[1]))

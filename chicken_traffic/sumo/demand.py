@@ -32,7 +32,8 @@ def _vtypes(scenario: Scenario, pedestrian_ignores_vehicles: bool) -> list[ET.El
     v, p = scenario["vehicles"], scenario["pedestrians"]
     common = {
         "maxSpeed": f"{v['speed_mps']:g}", "length": f"{v['length_m']:g}", "width": f"{v['width_m']:g}",
-        "accel": f"{v['accel_mps2']:g}", "decel": f"{v['decel_mps2']:g}", "speedDev": "0", "minGap": "2.0",
+        "accel": f"{v['accel_mps2']:g}", "decel": f"{v['decel_mps2']:g}",
+        "emergencyDecel": f"{v['emergency_decel_mps2']:g}", "speedDev": "0", "minGap": "2.0",
     }
     walker = {"id": WALKER, "vClass": "pedestrian", "speedDev": "0", "width": f"{p['width_m']:g}",
               "maxSpeed": f"{p['speed_mps']:g}", "desiredMaxSpeed": f"{p['speed_mps']:g}"}

@@ -23,7 +23,7 @@ DECISION_COLUMNS = [
     "time_s", "interaction_id", "vehicle_id", "pedestrian_id", "crossing_id", "vehicle_policy", "pedestrian_policy",
     "vehicle_distance_m", "pedestrian_distance_m", "vehicle_boxes", "pedestrian_boxes", "game_boxes", "interesting",
     "reason", "vehicle_yield_prob", "pedestrian_yield_prob", "vehicle_action", "pedestrian_action",
-    "vehicle_speed_mps", "vehicle_command_mps", "pedestrian_speed_mps", "pedestrian_command_mps",
+    "vehicle_speed_mps", "vehicle_command_mps", "pedestrian_speed_mps", "pedestrian_command_mps", "envelope_state",
 ]
 INTERACTION_COLUMNS = [
     "interaction_id", "vehicle_id", "pedestrian_id", "crossing_id", "start_time_s", "end_time_s", "vehicle_controlled",
@@ -31,6 +31,7 @@ INTERACTION_COLUMNS = [
     "vehicle_action", "pedestrian_action", "vehicle_slow_steps", "pedestrian_slow_steps", "vehicle_min_speed_mps",
     "pedestrian_min_speed_mps", "passed_first",
     "min_separation_m", "near_miss", "collision_sumo", "collision_geometric", "collision",
+    "envelope_brake", "emergency_stop", "pedestrian_broke_assumption", "collision_vehicle_at_fault",
 ]
 AGENT_COLUMNS = ["agent_id", "kind", "completed", "depart_s", "duration_s", "delay_s"]
 
@@ -89,6 +90,26 @@ class Interaction:
     near_miss: bool = False
     collision_sumo: bool = False
     collision_geometric: bool = False
+    envelope_brake: bool = False
+    """The safety envelope braked this vehicle for this pedestrian at least once."""
+    emergency_stop: bool = False
+    """... at its maximum deceleration: the game's crash cell reached without contact."""
+    pedestrian_broke_assumption: bool = False
+    """The person did what the envelope assumes it does not (chicken_traffic.safety)."""
+    vehicle_could_stop_then: bool = False
+    """When it first did, the vehicle could still stop before the zone."""
+    last_across: float = math.nan
+    last_walk: float = math.nan
+
+    @property
+    def collision(self) -> bool:
+        return self.collision_sumo or self.collision_geometric
+
+    @property
+    def vehicle_at_fault(self) -> bool:
+        """A contact the vehicle could have avoided: the person kept to the assumption, or broke it
+        while the vehicle could still stop."""
+        return self.collision and (not self.pedestrian_broke_assumption or self.vehicle_could_stop_then)
 
     def row(self) -> dict[str, Any]:
         first = self.first
@@ -105,7 +126,10 @@ class Interaction:
             "passed_first": self.passed_first, "min_separation_m": round(self.min_separation_m, 3),
             "near_miss": int(self.near_miss), "collision_sumo": int(self.collision_sumo),
             "collision_geometric": int(self.collision_geometric),
-            "collision": int(self.collision_sumo or self.collision_geometric),
+            "collision": int(self.collision),
+            "envelope_brake": int(self.envelope_brake), "emergency_stop": int(self.emergency_stop),
+            "pedestrian_broke_assumption": int(self.pedestrian_broke_assumption),
+            "collision_vehicle_at_fault": int(self.vehicle_at_fault),
         }
 
 
@@ -127,7 +151,8 @@ class Recorder:
         self.interactions.writeheader()
         self.open: dict[tuple[str, str, str], Interaction] = {}
         self.finished = {"interactions": 0, "games_played": 0, "near_misses": 0, "collisions": 0,
-                         "collisions_sumo": 0, "collisions_geometric": 0}
+                         "collisions_sumo": 0, "collisions_geometric": 0, "collisions_vehicle_at_fault": 0,
+                         "collisions_pedestrian_caused": 0, "emergency_stops": 0, "envelope_brakes": 0}
         self.games_played = 0
         self._next_id = 0
 
@@ -150,6 +175,10 @@ class Recorder:
         self.finished["collisions"] += row["collision"]
         self.finished["collisions_sumo"] += row["collision_sumo"]
         self.finished["collisions_geometric"] += row["collision_geometric"]
+        self.finished["collisions_vehicle_at_fault"] += row["collision_vehicle_at_fault"]
+        self.finished["collisions_pedestrian_caused"] += row["collision"] - row["collision_vehicle_at_fault"]
+        self.finished["emergency_stops"] += row["emergency_stop"]
+        self.finished["envelope_brakes"] += row["envelope_brake"]
 
     def close_all(self, time_s: float) -> None:
         for key in list(self.open):

@@ -9,7 +9,7 @@ line to the conflict point, negative once a person on the crossing walks away fr
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import traci.constants as tc
@@ -18,7 +18,13 @@ from chicken_traffic.sumo.conflicts import ConflictMap
 from chicken_traffic.sumo.scenario import Scenario
 
 PAIR_COLUMNS = ["vehicle", "person", "crossing", "vehicle_distance", "pedestrian_distance", "half_width",
-                "vehicle_speed", "vehicle_desired", "vehicle_xy", "vehicle_angle", "person_xy", "person_speed"]
+                "vehicle_speed", "vehicle_desired", "vehicle_xy", "vehicle_angle", "person_xy", "person_speed",
+                "person_along", "person_across", "person_walk", "crossing_from", "crossing_to"]
+"""``person_along``: the person's offset along the vehicle's path from the conflict point (m, positive
+ahead); ``person_across``: its offset across the vehicle's lane centre line, signed so that it walks
+toward positive values (negative before the centre line); ``person_walk``: its speed across the
+lane in that direction (m/s); ``crossing_from``, ``crossing_to``: the same offset of the crossing's
+ends, where it stepped on (negative) and where it steps off (positive)."""
 
 
 @dataclass
@@ -38,6 +44,8 @@ class Person:
     where: tuple[str, str] = ("", "")
     """(road, next edge) of the last lookup, and its answer: people stay on an edge for many steps."""
     crossings: tuple[str, ...] = ()
+    directions: dict[str, tuple[float, float]] = field(default_factory=dict)
+    """crossing -> the unit vector in which it walks over it, from the end it was nearer at first sight."""
 
 
 
@@ -65,6 +73,16 @@ class PairFinder:
             person.crossings = self.conflicts.crossings_between(edges[person.index], edges[person.index + 1]) if has_next else ()
         return person.crossings
 
+    def _direction(self, person: Person, crossing: str, x: float, y: float) -> tuple[float, float]:
+        """The unit vector in which ``person`` walks over ``crossing``: away from the end it is nearer
+        when first seen heading for it (its heading turns at the crossing's ends; its way does not)."""
+        if crossing not in person.directions:
+            (ax, ay), (bx, by) = self.conflicts.ends[crossing]
+            length = math.hypot(bx - ax, by - ay) or 1.0
+            sign = 1.0 if math.hypot(x - ax, y - ay) <= math.hypot(x - bx, y - by) else -1.0
+            person.directions[crossing] = (sign * (bx - ax) / length, sign * (by - ay) / length)
+        return person.directions[crossing]
+
     def pairs(self, vehicle_results: dict, person_results: dict, vehicles: dict[str, Vehicle],
               persons: dict[str, Person]) -> dict[str, np.ndarray]:
         """Every tracked (vehicle, pedestrian, crossing) pair with signed distances to its conflict.
@@ -91,7 +109,8 @@ class PairFinder:
                     continue  # too far from every conflict point on this crossing
                 heading = math.radians(r[angle_id])
                 walkers.setdefault(crossing, []).append((person_id, r[position], math.sin(heading), math.cos(heading),
-                                                         road == crossing, r[speed_id]))
+                                                         road == crossing, r[speed_id],
+                                                         self._direction(persons[person_id], crossing, x, y)))
         rows: list[tuple] = []
         fast = sc["vehicles"]["speed_mps"]
         lane_id, lane_position, route_index, allowed = tc.VAR_LANE_ID, tc.VAR_LANEPOSITION, tc.VAR_ROUTE_INDEX, tc.VAR_ALLOWED_SPEED
@@ -102,15 +121,21 @@ class PairFinder:
                 if not people or not -behind_v <= distance <= lookahead_v:
                     continue
                 cx, cy = conflict.point
+                ux, uy = conflict.direction
                 desired = min(r[allowed], fast)
-                for person_id, xy, sin_heading, cos_heading, on_crossing, person_speed in people:
+                (ax, ay), (bx, by) = self.conflicts.ends[conflict.crossing]
+                for person_id, xy, sin_heading, cos_heading, on_crossing, person_speed, (wx, wy) in people:
                     dx, dy = cx - xy[0], cy - xy[1]
                     gap = math.hypot(dx, dy)
                     if on_crossing and dx * sin_heading + dy * cos_heading < 0:
                         gap = -gap  # walking away from the conflict point: past it
                     if -behind_p <= gap <= lookahead_p:
+                        nx, ny = (-uy, ux) if ux * wy - uy * wx >= 0 else (uy, -ux)  # the lane's normal it walks along
+                        ends = sorted(((ax - cx) * nx + (ay - cy) * ny, (bx - cx) * nx + (by - cy) * ny))
                         rows.append((vehicle_id, person_id, conflict.crossing, distance, gap, conflict.half_width,
-                                     r[speed_id], desired, r[position], r[angle_id], xy, person_speed))
+                                     r[speed_id], desired, r[position], r[angle_id], xy, person_speed,
+                                     -(ux * dx + uy * dy), -(dx * nx + dy * ny),
+                                     person_speed * (sin_heading * nx + cos_heading * ny), *ends))
         if not rows:
             return {}
         columns = zip(*rows)

@@ -41,6 +41,11 @@ red-light braking; bit 3 off and bit 5 on: disregard right of way at junctions, 
 drops right of way against other vehicles at that junction, so it is set only while a vehicle
 has a pedestrian conflict ahead."""
 
+SPEED_MODE_ENVELOPE = 51
+"""Speed mode 55 without bit 2 (respect the vType's deceleration): SUMO then applies a command at
+once, so an emergency stop at ``emergencyDecel`` happens within the step; the envelope limits each
+command's deceleration itself. With 55 SUMO caps braking at ``decel`` (measured, SUMO 1.28)."""
+
 STOP_MARGIN_M = 1.0
 """How far before the crossing's edge a yielding vehicle aims to stand."""
 STOPPED_SPEED_MPS = 0.1

@@ -23,7 +23,8 @@ import numpy as np
 
 from chicken_traffic.controller import FAST, SLOW, ChickenController, agent_controllers
 from chicken_traffic.errors import ChickenInputError
-from chicken_traffic.sumo import backend, demand, metrics, policies
+from chicken_traffic.safety import BRAKE, COMMITTED, EMERGENCY, EnvelopeDecision, slowest_per_agent
+from chicken_traffic.sumo import backend, demand, envelope, metrics, policies
 from chicken_traffic.sumo.conflicts import ConflictMap, build_conflict_map
 from chicken_traffic.sumo.nets import resolve_net
 from chicken_traffic.sumo.pairing import PairFinder, Person, Vehicle
@@ -92,6 +93,9 @@ class Run:
         self.agent_counts: list[int] = []
         """Vehicles plus persons in the simulation, once a simulated second."""
         self.vehicle_policy = policies.VEHICLE_POLICIES[policy]
+        self.enveloped = scenario["safety"] == "envelope" and self.vehicle_policy.plays_chicken
+        """The safety envelope caps this run's policy vehicles (chicken_traffic.safety)."""
+        self.speed_mode = policies.SPEED_MODE_ENVELOPE if self.enveloped else self.vehicle_policy.speed_mode
         self._commanded: set[str] = set()
         """Vehicles whose speed the policy sets (SUMO's own driving is switched off for them)."""
         self._slowed: dict[str, float] = {}
@@ -153,32 +157,58 @@ class Run:
         return people
 
     # -- commands ---------------------------------------------------------------------------
-    def _vehicle_commands(self, sim: Any, pairs: dict[str, np.ndarray], live: np.ndarray, decision) -> np.ndarray:
-        """Command the policy's vehicles; returns each pair's vehicle command (NaN: none).
+    def _vehicle_commands(self, sim: Any, pairs: dict[str, np.ndarray], live: np.ndarray,
+                          decision) -> tuple[np.ndarray, EnvelopeDecision | None]:
+        """Each pair's vehicle command (NaN: none) and, under the envelope, its decision.
 
-        A policy without commands returns at once: its vehicles are never touched.
+        The policy commands its vehicles' live pairs; under the envelope every pair of a chicken
+        vehicle is capped (pairs without a game at the desired speed), so that a person still in the
+        band after the game is over is seen too. A policy without commands returns at once.
         """
         command = np.full(len(live), np.nan)
         policy = self.vehicle_policy
         if not policy.commands:
-            return command
-        controlled = np.array([self.vehicles[v].controlled for v in pairs["vehicle"]], dtype=bool) & live
-        if controlled.any():
-            command[controlled] = policy.rule(pairs, decision.speed_multiplier, self.scenario)[controlled]
-        per_vehicle: dict[str, float] = {}
-        for vehicle_id, speed in zip(pairs["vehicle"][controlled], command[controlled]):
-            per_vehicle[vehicle_id] = min(speed, per_vehicle.get(vehicle_id, np.inf))
+            return command, None
+        controlled = np.array([self.vehicles[v].controlled for v in pairs["vehicle"]], dtype=bool)
+        game = controlled & live
+        if game.any():
+            command[game] = policy.rule(pairs, decision.speed_multiplier, self.scenario)[game]
+        if not self.enveloped:
+            return command, None
+        target = np.where(game, command, pairs["vehicle_desired"])
+        decided = envelope.pair_envelope(pairs, target, self.scenario, self._acceleration_credit(sim, pairs, controlled))
+        reachable = envelope.reachable_speed(decided, pairs["vehicle_speed"], self.scenario)
+        return np.where(controlled, reachable, np.nan), decided
+
+    def _acceleration_credit(self, sim: Any, pairs: dict[str, np.ndarray], controlled: np.ndarray) -> np.ndarray:
+        """The acceleration (m/s^2) each pair's vehicle may count on to clear first: its own, unless
+        a leader is within the zone plus ``envelope.leader_gap_m`` (a queue holds it back)."""
+        distance, clear = envelope.zone(pairs, self.scenario)
+        needed = distance + clear + self.scenario["envelope"]["leader_gap_m"]
+        gaps: dict[str, float] = {}
+        for vehicle_id in set(pairs["vehicle"][controlled].tolist()):
+            leader = sim.vehicle.getLeader(vehicle_id, float(needed.max()))
+            gaps[vehicle_id] = leader[1] if leader and leader[0] else np.inf  # no leader: None or ("", -1)
+        gap = np.array([gaps.get(v, 0.0) for v in pairs["vehicle"].tolist()])
+        return np.where(gap > needed, self.scenario["vehicles"]["accel_mps2"], 0.0)
+
+    def _command_vehicles(self, sim: Any, vehicles: np.ndarray, command: np.ndarray, decided: EnvelopeDecision | None) -> None:
+        """Each vehicle takes the slowest of its pairs' commands (``safety.slowest_per_agent``: under the
+        envelope, a committed vehicle clears); vehicles without one are given back to SUMO."""
+        if decided is None:
+            per_vehicle = slowest_per_agent(vehicles, command)
+        else:
+            per_vehicle = slowest_per_agent(vehicles, command, decided.state == COMMITTED, decided.pedestrian_inside)
         for vehicle_id, speed in per_vehicle.items():
             if vehicle_id not in self._commanded:
-                sim.vehicle.setSpeedMode(vehicle_id, policy.speed_mode)
+                sim.vehicle.setSpeedMode(vehicle_id, self.speed_mode)
                 self._commanded.add(vehicle_id)
-            sim.vehicle.setSpeed(vehicle_id, float(speed))
+            sim.vehicle.setSpeed(vehicle_id, speed)
         for vehicle_id in [v for v in self._commanded if v not in per_vehicle]:  # no conflict ahead: SUMO drives again
             self._commanded.discard(vehicle_id)
             if vehicle_id in self._present_vehicles:
                 sim.vehicle.setSpeed(vehicle_id, -1)
                 sim.vehicle.setSpeedMode(vehicle_id, policies.SPEED_MODE_SUMO)
-        return command
 
     def _standing_times(self, pairs: dict[str, np.ndarray], now: float) -> np.ndarray:
         """How long (s) each pair's vehicle has stood (slower than ``STOPPED_SPEED_MPS``), 0 if moving.
@@ -200,10 +230,7 @@ class Run:
         speed = self.scenario["pedestrians"]["speed_mps"]
         if self.pedestrian_policy == "chicken" and live.any():
             command[live] = policies.modulated_speed(np.full(len(live), speed), decision.speed_multiplier)[live]
-        per_person: dict[str, float] = {}
-        for person_id, value in zip(pairs["person"][live], command[live]):
-            if np.isfinite(value):
-                per_person[person_id] = min(value, per_person.get(person_id, np.inf))
+        per_person = slowest_per_agent(pairs["person"], command)
         for person_id in [*per_person, *(p for p in self._slowed if p not in per_person)]:
             wanted = per_person.get(person_id, speed)  # back to FAST once out of every game
             if wanted != self._slowed.get(person_id, speed) and person_id in self.persons:  # not arrived
@@ -222,7 +249,7 @@ class Run:
         pairs = self.pair_finder.pairs(vehicle_results, person_results, self.vehicles, self.persons) if vehicle_results and person_results else {}
         if not pairs:
             self._standing_since = {}
-            self._vehicle_commands(sim, {"vehicle": np.zeros(0, object), "vehicle_desired": np.zeros(0)}, np.zeros(0, bool), None)
+            self._command_vehicles(sim, np.zeros(0, object), np.zeros(0), None)
             self._pedestrian_commands(sim, {"person": np.zeros(0, object)}, np.zeros(0, bool), None)
             self._close_missing(set(), now, recorder)
             return
@@ -232,11 +259,17 @@ class Run:
         safe = lambda d: np.where(live, np.maximum(d, 0.0), np.nan)  # no game for pairs already past
         vehicle_decision = self.vehicle_controller.decide_distances(safe(dv), safe(dp))
         pedestrian_decision = self.pedestrian_controller.decide_distances(safe(dv), safe(dp))
-        vehicle_command = self._vehicle_commands(sim, pairs, live, vehicle_decision)
+        vehicle_command, decided = self._vehicle_commands(sim, pairs, live, vehicle_decision)
+        self._command_vehicles(sim, pairs["vehicle"], vehicle_command, decided)
         pedestrian_command = self._pedestrian_commands(sim, pairs, live, pedestrian_decision)
-        self._record(pairs, live, vehicle_decision, pedestrian_decision, vehicle_command, pedestrian_command, now, recorder)
+        # every policy's pairs are judged by the envelope (for fault and emergency counts): an
+        # observer's judgement at the desired speed where the envelope does not drive
+        judged = decided if decided is not None else envelope.pair_envelope(pairs, pairs["vehicle_desired"], self.scenario)
+        self._record(pairs, live, vehicle_decision, pedestrian_decision, vehicle_command, pedestrian_command, judged,
+                     decided is not None, now, recorder)
 
-    def _record(self, pairs, live, vd, pd, vehicle_command, pedestrian_command, now: float, recorder: metrics.Recorder) -> None:
+    def _record(self, pairs, live, vd, pd, vehicle_command, pedestrian_command, judged: EnvelopeDecision, enveloped: bool,
+                now: float, recorder: metrics.Recorder) -> None:
         sc = self.scenario
         gap = metrics.separation(np.stack(pairs["person_xy"]), np.stack(pairs["vehicle_xy"]), pairs["vehicle_angle"],
                                  sc["vehicles"]["length_m"], sc["vehicles"]["width_m"], sc["pedestrians"]["width_m"] / 2)
@@ -253,6 +286,10 @@ class Run:
         dv_list, dp_list, gap_list, near_list = dv.tolist(), dp.tolist(), gap.tolist(), near.tolist()
         live_list, interesting = live.tolist(), vd.interesting.tolist()
         vehicle_speed, person_speed = pairs["vehicle_speed"].tolist(), pairs["person_speed"].tolist()
+        states, can_stop = judged.state.tolist(), judged.can_stop.tolist()
+        across, walk = pairs["person_across"].tolist(), pairs["person_walk"].tolist()
+        low, high = (edge.tolist() for edge in envelope.band(pairs, sc))
+        fast, assumption = sc["pedestrians"]["speed_mps"], sc["envelope"]["assumption"]
         numbers = [vd.vehicle_boxes.tolist(), vd.pedestrian_boxes.tolist(), vd.game_boxes.tolist(), vd.reason.tolist(),
                    # each agent's own yield probability: they differ between the two games with beliefs = "own"
                    _texts(vd.vehicle_yield_prob), _texts(pd.pedestrian_yield_prob), _texts(vehicle_command), _texts(pedestrian_command)]
@@ -267,8 +304,18 @@ class Run:
             record.vehicle_min_speed_mps = min(record.vehicle_min_speed_mps, vehicle_speed[i])
             record.pedestrian_min_speed_mps = min(record.pedestrian_min_speed_mps, person_speed[i])
             record.near_miss |= near_list[i]
+            contact = gap_list[i] < 0 or key[:2] in self.sumo_collisions
+            # what the person did before any contact (after it, it is pushed about): did it keep to the assumption?
+            if not (record.collision or contact or record.pedestrian_broke_assumption) and record.last_across == record.last_across:
+                if envelope.breaks_assumption(across[i], walk[i], record.last_across, record.last_walk, low[i], high[i],
+                                              fast, assumption):
+                    record.pedestrian_broke_assumption, record.vehicle_could_stop_then = True, can_stop[i]
+            record.last_across, record.last_walk = across[i], walk[i]
             record.collision_geometric |= gap_list[i] < 0
             record.collision_sumo |= key[:2] in self.sumo_collisions
+            if enveloped and controlled[i]:
+                record.emergency_stop |= states[i] == EMERGENCY
+                record.envelope_brake |= states[i] == BRAKE
             if record.passed_first == "none" and (dv_list[i] <= 0 or dp_list[i] <= 0):
                 record.passed_first = "tie" if dv_list[i] <= 0 and dp_list[i] <= 0 else ("vehicle" if dv_list[i] <= 0 else "pedestrian")
             if not live_list[i]:
@@ -279,6 +326,7 @@ class Run:
                     time_text, record.interaction_id, *key, vehicle_policy[i], self.pedestrian_policy, f"{dv_list[i]:.3f}",
                     f"{dp_list[i]:.3f}", vehicle_boxes, pedestrian_boxes, game_boxes, int(interesting[i]), reason, v_prob, p_prob,
                     vehicle_action[i], pedestrian_action[i], f"{vehicle_speed[i]:.4f}", v_command, f"{person_speed[i]:.4f}", p_command,
+                    states[i] if enveloped and controlled[i] else "",
                 ])
             record.decisions += 1
             record.vehicle_slow_steps += vehicle_action[i] == SLOW
@@ -359,6 +407,10 @@ class Run:
             "near_misses": recorder.finished["near_misses"], "collisions": recorder.finished["collisions"],
             "collisions_sumo": recorder.finished["collisions_sumo"],
             "collisions_geometric": recorder.finished["collisions_geometric"],
+            "collisions_vehicle_at_fault": recorder.finished["collisions_vehicle_at_fault"],
+            "collisions_pedestrian_caused": recorder.finished["collisions_pedestrian_caused"],
+            "emergency_stops": recorder.finished["emergency_stops"], "envelope_brakes": recorder.finished["envelope_brakes"],
+            "safety": self.scenario["safety"] if self.enveloped else "none",
             "vehicle_vehicle_collisions": len(self.vehicle_collisions), "sumo_version": backend.version(),
             "interface": "traci" if self.traci else "libsumo",
         }

@@ -15,6 +15,7 @@ from typing import Any
 
 from chicken_traffic.controller import BELIEFS, body_pass_time
 from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.safety import ASSUMPTIONS
 from chicken_traffic.sumo.policies import VEHICLE_POLICIES as POLICY_REGISTRY
 
 VEHICLE_POLICIES = tuple(POLICY_REGISTRY)
@@ -22,6 +23,7 @@ PEDESTRIAN_POLICIES = ("chicken", "sumo-default", "assertive")
 DEMAND_KINDS = ("routes", "random")
 ARRIVALS = ("poisson", "regular")
 PASS_TIMES = ("boxes", "bodies")
+SAFETY_MODES = ("envelope", "none")
 
 
 def default_config() -> dict[str, Any]:
@@ -48,7 +50,8 @@ def default_config() -> dict[str, Any]:
             "length_m": 4.5,
             "width_m": 1.8,
             "accel_mps2": 2.6,
-            "decel_mps2": 4.5,
+            "decel_mps2": 4.5,  # comfortable: SUMO's own braking, the envelope's first choice
+            "emergency_decel_mps2": 9.0,  # the most the brakes give: the envelope's emergency stop
             "start_distance_m": 0.0,  # > 0: depart this far before the route's first conflict
         },
         "pedestrians": {
@@ -67,6 +70,16 @@ def default_config() -> dict[str, Any]:
         # fit); "shared": both play the asymmetric game knowing both (chicken_traffic.agent_controllers)
         "penalties": {"vehicle_s": 100.0, "pedestrian_s": 3.0, "beliefs": "own"},
         "boxes": {"vehicle_m": 7.0, "pedestrian_m": 0.65},
+        # "envelope": chicken vehicles drive under the safety envelope (chicken_traffic.safety);
+        # "none": the paper's pure model, the game's command as it is
+        "safety": "envelope",
+        "envelope": {
+            "band_margin_m": 0.7,  # widens the band a vehicle sweeps across a person's path: the main delay lever
+            "stop_margin_m": 1.0,  # a braking vehicle aims to stand this far before the zone
+            "reaction_s": "period",  # "period": one decision period, or seconds
+            "assumption": "walking",  # or "worst-case" (RSS-like): what a pedestrian may do
+            "leader_gap_m": 10.0,  # acceleration to clear first is credited only with no leader this much beyond the zone
+        },
         # vehicle policy "ttc-margin": Autoware Universe's crosswalk module (pass_judge parameters)
         "ttc_margin": {
             "ego_pass_first_margin_s": 4.0,  # passes first when TTV > TTC + this + additional_margin_s
@@ -176,6 +189,15 @@ def _interval(name: str, value: Any) -> list[float]:
     return [low, high]
 
 
+def _envelope(t: dict[str, Any]) -> None:
+    p = "envelope."
+    for key in ("band_margin_m", "stop_margin_m", "leader_gap_m"):
+        t[key] = _number(p + key, t[key], 0.0, 100.0)
+    if t["reaction_s"] != "period":
+        t["reaction_s"] = _number(p + "reaction_s (or 'period')", t["reaction_s"], 0.0, 10.0)
+    _choice(p + "assumption", t["assumption"], ASSUMPTIONS)
+
+
 def _ttc_margin(t: dict[str, Any]) -> None:
     p = "ttc_margin."
     for key in ("ego_pass_first_margin_s", "ego_pass_later_margin_s", "additional_margin_s", "stop_distance_m",
@@ -221,7 +243,7 @@ def validate(config: dict[str, Any]) -> dict[str, Any]:
         t["speed_mps"] = _number(p + "speed_mps", t["speed_mps"], 0.0, 100.0, low_open=True)
         t["width_m"] = _number(p + "width_m", t["width_m"], 0.0, 10.0, low_open=True)
     v = c["vehicles"]
-    for key in ("length_m", "accel_mps2", "decel_mps2"):
+    for key in ("length_m", "accel_mps2", "decel_mps2", "emergency_decel_mps2"):
         v[key] = _number("vehicles." + key, v[key], 0.0, 100.0, low_open=True)
     v["start_distance_m"] = _number("vehicles.start_distance_m", v["start_distance_m"], 0.0, 1e4)
     ped = c["pedestrians"]
@@ -237,6 +259,11 @@ def validate(config: dict[str, Any]) -> dict[str, Any]:
         for key in keys:
             c[table][key] = _number(f"{table}.{key}", c[table][key], 0.0, 1e7, low_open=True)
     _ttc_margin(c["ttc_margin"])
+    _choice("safety", c["safety"], SAFETY_MODES)
+    _envelope(c["envelope"])
+    if v["emergency_decel_mps2"] < v["decel_mps2"]:
+        raise ChickenInputError(f"scenario key 'vehicles.emergency_decel_mps2' must be at least vehicles.decel_mps2 "
+                                f"({v['decel_mps2']:g}), got {v['emergency_decel_mps2']:g}")
     for table in ("vehicles", "pedestrians"):
         t = c[table]
         if t["demand"] == "routes" and t["per_hour"] > 0 and not t["routes"]:

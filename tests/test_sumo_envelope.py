@@ -1,0 +1,103 @@
+"""The safety envelope in SUMO: pair geometry, fault attribution, emergency stops within the step, and
+no contact in SUMO's own collision output where the pure game collides."""
+
+import csv
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import traci.constants as tc
+
+from chicken_traffic.sumo import envelope
+from chicken_traffic.sumo.conflicts import build_conflict_map
+from chicken_traffic.sumo.metrics import Interaction
+from chicken_traffic.sumo.nets import resolve_net
+from chicken_traffic.sumo.pairing import PairFinder, Person, Vehicle
+from chicken_traffic.sumo.runner import simulate
+from chicken_traffic.sumo.scenario import load_scenario
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from test_sumo_runner import rows, steps, trial  # noqa: E402
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+
+
+def test_a_person_on_the_zebra_is_placed_against_each_lane():
+    """crosswalk: the crossing runs north from (1.5, -3.2) to (1.5, 3.2); the eastbound lane meets it
+    at (1.5, -1.6), the westbound at (1.5, 1.6). A person at (2.0, -2.6) walking north at 1.3 m/s."""
+    scenario = load_scenario(SCENARIOS / "crosswalk.toml")
+    finder = PairFinder(build_conflict_map(resolve_net("crosswalk")), scenario)
+    vehicle = {tc.VAR_LANE_ID: "WC_0", tc.VAR_LANEPOSITION: 240.0, tc.VAR_ROUTE_INDEX: 0, tc.VAR_SPEED: 10.0,
+               tc.VAR_POSITION: (-10.0, -1.6), tc.VAR_ANGLE: 90.0, tc.VAR_ALLOWED_SPEED: 13.89}
+    oncoming = {**vehicle, tc.VAR_LANE_ID: "EC_0", tc.VAR_POSITION: (13.0, 1.6), tc.VAR_ANGLE: 270.0}
+    person = {tc.VAR_ROAD_ID: ":C_c0", tc.VAR_POSITION: (2.0, -2.6), tc.VAR_SPEED: 1.3, tc.VAR_ANGLE: 0.0, tc.VAR_NEXT_EDGE: ":C_w0"}
+    pairs = finder.pairs({"east": vehicle, "west": oncoming}, {"p": person},
+                         {"east": Vehicle(("WC", "CE"), True), "west": Vehicle(("EC", "CW"), True)}, {"p": Person(("SC", "CN"))})
+    east, west = (list(pairs["vehicle"]).index(v) for v in ("east", "west"))
+    # eastbound: 11.5 m to go; the person 1 m south of the lane's centre line, 0.5 m east of the conflict point
+    assert pairs["vehicle_distance"][east] == pytest.approx(251.5 - 240.0)
+    assert (pairs["person_across"][east], pairs["person_along"][east]) == pytest.approx((-1.0, 0.5))
+    assert (pairs["crossing_from"][east], pairs["crossing_to"][east]) == pytest.approx((-1.6, 4.8))
+    # westbound: 4.2 m south of that lane's centre line, and 0.5 m *behind* its conflict point
+    assert (pairs["person_across"][west], pairs["person_along"][west]) == pytest.approx((-4.2, -0.5))
+    assert (pairs["crossing_from"][west], pairs["crossing_to"][west]) == pytest.approx((-4.8, 1.6))
+    assert pairs["person_walk"][east] == pytest.approx(1.3) and pairs["person_walk"][west] == pytest.approx(1.3)
+    # band: 0.9 (half the car) + 0.24 (the person's radius) + 0.7 (margin) each side, within the
+    # crossing, which ends at the road's edges 1.6 m beyond each lane's centre line
+    low, high = envelope.band(pairs, scenario)
+    assert (low[east], high[east]) == pytest.approx((-1.6, 1.84)) and (low[west], high[west]) == pytest.approx((-1.84, 1.6))
+    distance, clear = envelope.zone(pairs, scenario)  # the whole 4 m crossing plus the radius, then the car
+    assert distance[east] == pytest.approx(11.5 - 2.24) and clear == pytest.approx(4.48 + 4.5)
+
+
+@pytest.mark.parametrize("step, broken", [
+    ((0.0, 1.3, -0.65, 1.3), False),  # walking across at FAST
+    ((0.0, 0.65, -0.65, 1.3), False),  # slowing to SLOW (half of FAST) in the band is allowed
+    ((0.0, 0.55, -0.65, 1.3), True),  # slowing below it is not
+    ((-3.0, 0.0, -3.0, 1.3), False),  # stopping before the band is
+    ((-3.0, 1.5, -3.6, 1.3), True),  # faster than FAST
+    ((1.5, 1.3, 2.0, -1.3), True),  # back into the band from past it
+])
+def test_what_breaks_the_walking_assumption(step, broken):
+    across, walk, last_across, last_walk = step
+    assert envelope.breaks_assumption(across, walk, last_across, last_walk, -1.84, 1.84, 1.3, "walking") is broken
+
+
+def test_fault_is_the_vehicles_unless_the_person_broke_the_assumption_when_it_could_not_stop():
+    contact = dict(interaction_id=0, vehicle_id="v", pedestrian_id="p", crossing_id="c", start_time_s=0.0,
+                   vehicle_controlled=True, collision_sumo=True)
+    assert Interaction(**contact).vehicle_at_fault
+    assert Interaction(**contact, pedestrian_broke_assumption=True, vehicle_could_stop_then=True).vehicle_at_fault
+    assert not Interaction(**contact, pedestrian_broke_assumption=True).vehicle_at_fault
+    assert not Interaction(**{**contact, "collision_sumo": False}).vehicle_at_fault
+
+
+def test_an_emergency_stop_brakes_at_emergency_decel_within_the_step_and_never_harder(tmp_path):
+    # 13.89 m/s, 110 m out; the person steps on as the car arrives: the pure game runs it down
+    scenario = trial(tmp_path, 13.89, 110.0, 1.0, 6.945)
+    pure = simulate(scenario, "chicken", "assertive", tmp_path / "pure", progress=False)
+    safe = simulate(scenario.with_overrides(safety="envelope"), "chicken", "assertive", tmp_path / "safe", progress=False)
+    assert pure["collisions_sumo"] == 1 and pure["collisions_vehicle_at_fault"] == 1
+    assert safe["collisions"] == 0 and safe["emergency_stops"] == 1 and safe["safety"] == "envelope"
+    drops = [(a["envelope_state"], (float(a["vehicle_speed_mps"]) - float(b["vehicle_speed_mps"])) / 0.5)
+             for a, b in steps(rows(tmp_path / "safe" / "decisions.csv"))]
+    assert max(rate for _, rate in drops) == pytest.approx(9.0)  # emergencyDecel, reached within the step
+    # a brake harder than the comfortable 4.5 m/s^2 only ever follows an emergency decision
+    assert all(rate <= 4.5 + 1e-6 for state, rate in drops if state != "emergency")
+    (interaction,) = rows(tmp_path / "safe" / "interactions.csv")
+    assert interaction["emergency_stop"] == "1" and interaction["passed_first"] == "pedestrian"
+
+
+def test_no_contact_in_sumos_collision_output_where_the_pure_game_collides(tmp_path):
+    base = load_scenario(SCENARIOS / "crosswalk.toml").with_overrides(duration_s=300.0, **{"pedestrians.per_hour": 800.0})
+    runs = {safety: simulate(base.with_overrides(safety=safety), "chicken", "assertive", tmp_path / safety, progress=False,
+                             decisions=False) for safety in ("none", "envelope")}
+    assert runs["none"]["collisions_sumo"] > 5  # the pure model at 800 pedestrians an hour
+    assert runs["envelope"]["collisions_sumo"] == runs["envelope"]["collisions_geometric"] == 0
+    assert "<collision " not in (tmp_path / "envelope" / "collisions.xml").read_text()
+    with open(tmp_path / "envelope" / "interactions.csv", newline="") as handle:
+        interactions = list(csv.DictReader(handle))
+    assert min(float(r["min_separation_m"]) for r in interactions) > 0
+    assert runs["envelope"]["emergency_stops"] == sum(int(r["emergency_stop"]) for r in interactions) > 0
+    assert runs["envelope"]["envelope_brakes"] == sum(int(r["envelope_brake"]) for r in interactions) > 0
