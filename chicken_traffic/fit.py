@@ -564,7 +564,7 @@ class FitResult:
 
     @property
     def signal(self) -> bool:
-        return self.likelihood_ratio >= CHI2_1DOF_95 and not (self.lower_open and self.upper_open)
+        return bool(self.likelihood_ratio >= CHI2_1DOF_95) and not (self.lower_open and self.upper_open)
 
     @property
     def status(self) -> str:
