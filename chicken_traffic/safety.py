@@ -220,6 +220,17 @@ def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: An
     return EnvelopeDecision(cap=cap, state=state.astype(object), can_stop=can_stop, pedestrian_inside=inside)
 
 
+def clean_multiplier(value: Any) -> np.ndarray:
+    """A speed multiplier made safe, the one rule of every adapter: clipped to [0, 1], and 0 (stop)
+    for anything that is not a number (NaN, None, text): a bad decision can only slow a vehicle down,
+    and a missing one fails safe."""
+    try:
+        number = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return np.zeros(np.shape(value) if isinstance(value, (list, tuple, np.ndarray)) else ())
+    return np.clip(np.where(np.isnan(number), 0.0, number), 0.0, 1.0)
+
+
 def slowest_per_agent(agents: np.ndarray, speeds: np.ndarray, committed: np.ndarray | None = None,
                       pedestrian_inside: np.ndarray | None = None) -> dict[Any, float]:
     """One speed per agent from its pairs' speeds (NaN: the pair sets none): the slowest.

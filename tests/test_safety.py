@@ -8,8 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from chicken_traffic.safety import (BRAKE, COMMITTED, EMERGENCY, FREE, KEEP_OPTION, envelope, stopping_distance,
-                                    time_to_cover)
+from chicken_traffic.safety import (BRAKE, COMMITTED, EMERGENCY, FREE, KEEP_OPTION, clean_multiplier, envelope,
+                                    slowest_per_agent, stopping_distance, time_to_cover)
 
 CAR = dict(period=0.5, comfort_decel_mps2=4.5, max_decel_mps2=9.0, stop_margin_m=1.0)
 FAST_CAR = 13.89
@@ -149,3 +149,21 @@ def test_no_contact_while_the_pedestrian_respects_the_assumption(data, assumptio
         person = inside_during(y, new_walk, 0.0, BAND)
         assert max(car[0], person[0]) >= min(car[1], person[1]), (d, v, y, walk, new_v, new_walk)
         d, v, y, walk = d - new_v * PERIOD, new_v, y + new_walk * PERIOD, new_walk
+
+
+@pytest.mark.parametrize("value, expected", [(0.5, 0.5), (1.0, 1.0), (2.0, 1.0), (-0.3, 0.0), (math.nan, 0.0),
+                                             (math.inf, 1.0), (None, 0.0), ("fast", 0.0), ("0.5", 0.5)])
+def test_one_rule_for_a_bad_multiplier_everywhere(value, expected):
+    assert float(clean_multiplier(value)) == expected
+    assert clean_multiplier([0.5, math.nan, 3.0]).tolist() == [0.5, 0.0, 1.0]
+
+
+def test_each_agent_takes_its_slowest_command_unless_committed_to_clearing():
+    agents = np.array(["a", "a", "b", "c", "c"], dtype=object)
+    speeds = np.array([5.0, 3.0, math.nan, 9.0, 2.0])  # "b" has no command; "c" is committed in its first pair
+    assert slowest_per_agent(agents, speeds) == {"a": 3.0, "c": 2.0}
+    committed = np.array([False, False, False, True, False])
+    # c's other pedestrian is outside the band: c clears the crossing it cannot stop before
+    assert slowest_per_agent(agents, speeds, committed, np.zeros(5, dtype=bool)) == {"a": 3.0, "c": 9.0}
+    # inside the band it still binds
+    assert slowest_per_agent(agents, speeds, committed, np.array([False] * 4 + [True])) == {"a": 3.0, "c": 2.0}

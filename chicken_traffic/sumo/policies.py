@@ -32,6 +32,8 @@ from typing import Any
 
 import numpy as np
 
+from chicken_traffic.safety import clean_multiplier
+
 SPEED_MODE_SUMO = 31
 """SUMO's default speed mode: all checks on, including right of way at intersections."""
 SPEED_MODE_NO_YIELD = 55
@@ -58,10 +60,9 @@ def _clean_desired(desired: np.ndarray) -> np.ndarray:
 
 
 def modulated_speed(desired: np.ndarray, multiplier: np.ndarray) -> np.ndarray:
-    """``desired * multiplier`` with the multiplier clipped to [0, 1] (NaN: 0); never above desired."""
-    multiplier = np.asarray(multiplier, dtype=float)
-    multiplier = np.clip(np.where(np.isnan(multiplier), 0.0, multiplier), 0.0, 1.0)
-    return _clean_desired(desired) * multiplier
+    """``desired * multiplier`` with the multiplier made safe (``safety.clean_multiplier``: clipped to
+    [0, 1], NaN stops); never above desired."""
+    return _clean_desired(desired) * clean_multiplier(multiplier)
 
 
 def yielding_speed(desired: np.ndarray, distance_to_crossing: np.ndarray, decel: float) -> np.ndarray:
