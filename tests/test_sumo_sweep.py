@@ -146,8 +146,8 @@ def test_a_failing_run_is_retried_once_and_recorded_while_the_others_complete(tm
 
 
 def test_a_sweep_killed_midway_resumes_to_the_table_of_an_uninterrupted_one(tmp_path):
-    spec = write_spec(tmp_path / "spec.toml", 'policies = ["chicken", "always-yield"]\npedestrian_policies = ["assertive"]\n'
-                      "pedestrian_demand = [800]\nseeds = [0, 1, 2]\n[values]\nduration_s = [900]\n")
+    spec = write_spec(tmp_path / "spec.toml", 'policies = ["sumo-default", "never-yield"]\npedestrian_policies = ["assertive"]\n'
+                      "pedestrian_demand = [400]\nseeds = [0, 1, 2]\n[values]\nduration_s = [600]\n")
     killed, whole = tmp_path / "killed", tmp_path / "whole"
     process = subprocess.Popen([*CLI, "sweep", str(spec), "--out", str(killed), "--jobs", "2"],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -173,3 +173,21 @@ def test_a_sweep_killed_midway_resumes_to_the_table_of_an_uninterrupted_one(tmp_
     assert main(["sweep", str(spec), "--out", str(whole), "--quiet"]) == 0
     assert results(killed) == results(whole) and len(results(whole)) == 6
     assert comparison(killed) == comparison(whole)
+
+
+def test_sigterm_stops_a_sweep_like_ctrl_c(tmp_path):
+    spec = write_spec(tmp_path / "spec.toml", 'policies = ["chicken"]\npedestrian_policies = ["assertive"]\n'
+                      "pedestrian_demand = [800]\nseeds = [0, 1, 2, 3]\n[values]\nduration_s = [600]\n")
+    out = tmp_path / "out"
+    process = subprocess.Popen([*CLI, "sweep", str(spec), "--out", str(out), "--jobs", "1", "--quiet"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not list(out.glob("runs/*/summary.json")) and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.05)
+    process.send_signal(signal.SIGTERM)
+    stdout, err = process.communicate(timeout=120)
+    assert process.returncode == 130 and "Traceback" not in err and "INCOMPLETE" in stdout
+    rows = results(out, ["seed", "status", "run_dir"])
+    assert rows[0]["status"] == "complete" and 1 <= len(rows) <= 2  # what finished is kept, the run in flight stopped
+    assert all(row["status"] == "incomplete" for row in rows[1:])
+    assert sorted(p.name for p in (out / "runs").iterdir()) == [Path(row["run_dir"]).name for row in rows]  # the rest never started

@@ -156,7 +156,7 @@ def _panels_against_demand(spec: SweepSpec, rows: list[dict[str, Any]], metrics:
                 axes.set_yscale("log")
                 readable_log_axis(axes.yaxis)
             _demand_axis(axes, list(spec.pedestrian_demand))
-            axes.grid(alpha=0.3, which="both")
+            axes.grid(alpha=0.3)  # major lines only: log minor lines crowd a small panel
             if c == 0:
                 axes.set_ylabel(label)
             if r == 0:
@@ -197,7 +197,7 @@ def _pareto(spec: SweepSpec, rows: list[dict[str, Any]]):
                 axes.plot([xi], [yi], marker=line.marker, color=line.color, markersize=size(p["pedestrians_per_hour"]))
         axes.set_xscale("log")
         readable_log_axis(axes.xaxis)
-        axes.grid(alpha=0.3, which="both")
+        axes.grid(alpha=0.3)  # major lines only: log minor lines crowd a small panel
         axes.set_title(f"pedestrians: {pedestrian_policy}")
         axes.set_xlabel("mean vehicle delay (s)")
     grid[0][0].set_ylabel("collisions per 1,000 interactions")

@@ -257,13 +257,15 @@ def finished_summary(task: RunTask) -> dict[str, Any] | None:
 
 # -- execution ------------------------------------------------------------------------------
 
-_worker = {"running": False, "interrupted": False}
-"""A pool worker's state: whether a run is in progress and whether it was interrupted already."""
+_worker = {"running": False, "interrupted": False, "stopped": False}
+"""A pool worker's state: a run in progress, that run interrupted already, the sweep stopped."""
 
 
 def _interrupt_run(signum: int, frame: Any) -> None:
-    """A pool worker's SIGINT: stop the run in progress once (it then writes its partial outputs);
-    ignored while idle or writing, so a Ctrl-C never kills a worker between runs with a traceback."""
+    """A pool worker's SIGINT: the sweep is stopped, so runs the pool had queued do not start, and
+    the run in progress stops once (it then writes its partial outputs). Never an exception while
+    idle, so a Ctrl-C does not kill a worker between runs with a traceback."""
+    _worker["stopped"] = True
     if _worker["running"] and not _worker["interrupted"]:
         _worker["interrupted"] = True
         raise KeyboardInterrupt
@@ -306,7 +308,8 @@ def run_executor(jobs: int, dask: str | None = None) -> Iterator[Executor]:
 
 
 def execute(task: RunTask) -> dict[str, Any]:
-    """Run one task (in a worker); returns ``{"status": complete|incomplete|failed, "summary", "error"}``.
+    """Run one task (in a worker); returns ``{"status": complete|incomplete|failed|cancelled, "summary", "error"}``
+    (cancelled: the sweep was stopped before the run started).
 
     A complete run's ``summary.json`` is rewritten (atomically) with the task's :attr:`RunTask.record`,
     which is what makes it count as finished on a later pass.
@@ -315,6 +318,8 @@ def execute(task: RunTask) -> dict[str, Any]:
     from chicken_traffic.sumo.runner import simulate
 
     spec, summary_path = task.spec, task.out_dir / "summary.json"
+    if _worker["stopped"]:
+        return {"status": "cancelled"}
     _worker.update(running=True, interrupted=False)
     try:
         summary = simulate(task.scenario, spec["policy"], spec["pedestrian_policy"], task.out_dir, progress=False,
@@ -352,25 +357,19 @@ def _sigterm_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def _drain(running: list[Future], local_pool: bool) -> list[Future]:
-    """After an interrupt: the runs in flight that ended within :data:`GRACE_S`.
+def _drain(running: list[Future], local_pool: bool) -> set[Future]:
+    """After an interrupt: the runs in flight (or queued in the pool) that ended within :data:`GRACE_S`.
 
-    The local pool's workers are sent SIGINT every second (a SIGINT to this process alone, or a
-    SIGTERM, does not reach them, and a run the pool had queued may start after the first one);
-    a run is stopped once (see :func:`_interrupt_run`), so repeats cannot cut its writing short.
+    The local pool's workers are sent SIGINT (see :func:`_interrupt_run`): a SIGINT to this process
+    alone, or a SIGTERM, does not reach them; one that had the terminal's Ctrl-C already is not hurt.
     """
-    remaining = list(running)
-    for _ in range(GRACE_S):
-        if not remaining:
-            break
-        if local_pool:
-            for child in multiprocessing.active_children():
-                try:
-                    os.kill(child.pid, signal.SIGINT)
-                except ProcessLookupError:
-                    pass
-        remaining = list(wait(remaining, timeout=1.0).not_done)
-    return [f for f in running if f.done()]
+    if local_pool:
+        for child in multiprocessing.active_children():
+            try:
+                os.kill(child.pid, signal.SIGINT)
+            except ProcessLookupError:
+                pass
+    return wait(running, timeout=GRACE_S).done
 
 
 @dataclass
@@ -429,6 +428,8 @@ def run_sweep(spec: SweepSpec, out_dir: Path, jobs: int = 2, dask: str | None = 
 
     def settle(future: Future, index: int, pending: dict[Future, int], pool: Executor, retry: bool) -> None:
         outcome = _outcome(future)
+        if outcome["status"] == "cancelled":
+            return
         if outcome["status"] == "failed":
             errors.setdefault(index, []).append(outcome["error"])
             if retry and len(errors[index]) < ATTEMPTS:
