@@ -142,7 +142,7 @@ def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: An
              period: float, comfort_decel_mps2: float = 4.5, max_decel_mps2: float = 9.0,
              reaction_s: float | None = None, stop_margin_m: float = 1.0, standing_speed_mps: float = STANDING_SPEED_MPS,
              assumption: str = "walking", walk_on_fraction: float = WALK_ON_FRACTION, accel: Any = 0.0,
-             max_accel_mps2: float = math.inf) -> EnvelopeDecision:
+             max_accel_mps2: float = math.inf, clear_speed: Any = math.inf) -> EnvelopeDecision:
     """Cap the game's ``command`` (m/s), itself at most ``desired`` (the speed the game modulates),
     for each pair (see the module docstring for the rule).
 
@@ -152,7 +152,8 @@ def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: An
     ``period``: the decision period (s), over which a brake lowers the speed by ``decel * period``;
     ``reaction_s`` defaults to it. ``accel``: the acceleration credited for clearing first (0: none);
     ``max_accel_mps2``: the most the vehicle can accelerate (a physical bound: how soon it can
-    arrive; infinite by default, the conservative choice).
+    arrive; infinite by default, the conservative choice). ``clear_speed``: the most the vehicle will
+    drive through the zone whatever it is commanded (a turn's speed limit), for clearing first.
     """
     if assumption not in ASSUMPTIONS:
         raise ValueError(f"assumption must be one of {', '.join(ASSUMPTIONS)}, got {assumption!r}")
@@ -160,8 +161,8 @@ def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: An
         raise ValueError(f"walk_on_fraction must be in (0, 1], got {walk_on_fraction!r}")
     arrays = np.broadcast_arrays(*(np.atleast_1d(np.asarray(a, dtype=float)) for a in (
         command, desired, vehicle_distance, clear_length, vehicle_speed, pedestrian_near, pedestrian_far,
-        pedestrian_speed, pedestrian_fast_speed, accel)))
-    command, desired, d, clear, v, near, far, walk, fast, accel = (np.array(a) for a in arrays)
+        pedestrian_speed, pedestrian_fast_speed, accel, clear_speed)))
+    command, desired, d, clear, v, near, far, walk, fast, accel, clear_speed = (np.array(a) for a in arrays)
     reaction = period if reaction_s is None else reaction_s
     desired = np.where(np.isfinite(desired) & (desired >= 0), np.minimum(desired, SPEED_LIMIT), 0.0)
     command = np.where(np.isfinite(command) & (command >= 0), np.minimum(command, desired), 0.0)
@@ -169,6 +170,7 @@ def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: An
     # unknown vehicle state: as if standing at the zone's edge (only a stop is safe)
     d, clear, v = np.where(known, d, 0.0), np.where(known, clear, 0.0), np.where(known, v, 0.0)
     accel = np.where(_plausible(accel, SPEED_LIMIT) & (accel > 0), accel, 0.0)
+    clear_speed = np.where(np.isnan(clear_speed), 0.0, np.clip(clear_speed, 0.0, SPEED_LIMIT))  # unknown: no credit
     seen = (_plausible(near, DISTANCE_LIMIT) & _plausible(far, DISTANCE_LIMIT) & _plausible(walk, SPEED_LIMIT)
             & _plausible(fast, SPEED_LIMIT) & (fast > MIN_FAST_SPEED))
     # an unseen pedestrian (NaN, absurd numbers) counts as standing in the band: the worst case
@@ -194,7 +196,7 @@ def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: An
     def holds(speed: np.ndarray) -> np.ndarray:
         """(a), (b) or (c) with ``speed`` commanded for the next reaction time."""
         fastest = np.maximum(v, np.minimum(speed, v + surge * reaction))
-        clear_first = time_to_cover(d + clear, v, speed, accel) < enter
+        clear_first = time_to_cover(d + clear, v, np.minimum(speed, clear_speed), accel) < enter
         arrive = time_to_cover(d, v, np.maximum(v, speed), surge)  # the earliest it can be there
         pedestrian_first = inside & (leave < arrive)
         keep_option = room - fastest * reaction >= stopping_distance(fastest, max_decel_mps2)

@@ -193,12 +193,16 @@ def test_collisions_come_from_sumo_and_from_geometry(crosswalk, tmp_path):
 
 def test_always_yield_freezes_as_pedestrian_demand_grows(crosswalk, tmp_path):
     delay = {}
-    for policy in ("always-yield", "chicken"):
+    for policy, safety in (("always-yield", "none"), ("chicken", "none"), ("chicken", "envelope")):
         for demand in (100.0, 600.0):
-            variant = crosswalk.with_overrides(**{"pedestrians.per_hour": demand})
-            delay[policy, demand] = simulate(variant, policy, "assertive", tmp_path / f"{policy}{demand}", progress=False)["vehicle_mean_delay_s"]
-    assert delay["always-yield", 600.0] > 2 * delay["always-yield", 100.0]
-    assert delay["always-yield", 600.0] > 3 * delay["chicken", 600.0]
+            variant = crosswalk.with_overrides(safety=safety, **{"pedestrians.per_hour": demand})
+            out = tmp_path / f"{policy}-{safety}-{demand}"
+            delay[policy, safety, demand] = simulate(variant, policy, "assertive", out, progress=False,
+                                                     decisions=False)["vehicle_mean_delay_s"]
+    assert delay["always-yield", "none", 600.0] > 2 * delay["always-yield", "none", 100.0]
+    assert delay["always-yield", "none", 600.0] > 3 * delay["chicken", "none", 600.0]  # the pure game hardly waits
+    # beneath the envelope chicken waits where it could not stop otherwise, and still less than always-yield
+    assert delay["chicken", "none", 600.0] < delay["chicken", "envelope", 600.0] < delay["always-yield", "none", 600.0]
 
 
 def test_a_sumo_error_is_one_clear_error(tmp_path):

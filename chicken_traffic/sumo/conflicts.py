@@ -31,6 +31,8 @@ class Conflict:
     """Half the crossing's width (m): how far before the conflict point the crossing starts."""
     direction: tuple[float, float] = (1.0, 0.0)
     """Unit vector of the vehicle's path at the conflict point (pedestrians are placed against it)."""
+    speed_limit: float = float("inf")
+    """The speed limit of the lane the conflict point lies on (m/s): a turning vehicle slows to it."""
 
 
 @dataclass
@@ -52,6 +54,12 @@ class ConflictMap:
     """crossing -> the first and last points of its centre line (where people step on and off it)."""
     junctions: dict[str, tuple[float, float, float]] = field(default_factory=dict)
     """junction with crossings -> (x, y, r): every point of its crossings lies within r of (x, y)."""
+    crossing_junction: dict[str, str] = field(default_factory=dict)
+    """crossing -> the junction it belongs to."""
+    mid_block: frozenset[str] = frozenset()
+    """Junctions with crossings where no two vehicle streams cross (at most two incoming roads): there a
+    vehicle may drop SUMO's right of way (its only switch against yielding to people) without
+    losing it against other vehicles."""
     net: object = None
     """The sumolib net (read with internal edges and pedestrian connections)."""
     _between: dict[tuple[str, str], tuple[str, ...]] = field(default_factory=dict)
@@ -145,7 +153,11 @@ def build_conflict_map(net_path: Path) -> ConflictMap:
         x, y = net.getNode(node_id).getCoord()[:2]
         radius = max(float(np.max(np.hypot(shape[:, 0] - x, shape[:, 1] - y))) for _, shape, _ in node_crossings)
         junctions[node_id] = (float(x), float(y), radius)
-    table = ConflictMap(crossing_ids=sorted(crossing_edges), net=net, reach=reach, ends=ends, junctions=junctions)
+    mid_block = frozenset(node_id for node_id in by_node
+                          if len([e for e in net.getNode(node_id).getIncoming() if e.allows("passenger")]) <= 2)
+    crossing_junction = {crossing_id: node_id for node_id, found in by_node.items() for crossing_id, _, _ in found}
+    table = ConflictMap(crossing_ids=sorted(crossing_edges), net=net, reach=reach, ends=ends, junctions=junctions,
+                        crossing_junction=crossing_junction, mid_block=mid_block)
     for edge in net.getEdges(withInternal=False):
         node_crossings = by_node.get(edge.getToNode().getID())
         if not node_crossings or not edge.allows("passenger"):
@@ -167,12 +179,13 @@ def _add_path(table: ConflictMap, lane, connection, net, node_crossings) -> None
             if offset is not None:
                 s = float(start + offset)
                 point, direction = _point_at(piece.getShape(), offset)
-                found.append((s, Conflict(crossing_id, s, point, half_width, direction)))
+                found.append((s, Conflict(crossing_id, s, point, half_width, direction, piece.getSpeed())))
                 break
     if not found:
         return
     found.sort(key=lambda item: item[0])
-    shifted = lambda shift: [Conflict(c.crossing, c.offset - shift, c.point, c.half_width, c.direction) for _, c in found]
+    shifted = lambda shift: [Conflict(c.crossing, c.offset - shift, c.point, c.half_width, c.direction, c.speed_limit)
+                             for _, c in found]
     table.approach.setdefault((lane.getID(), connection.getTo().getID()), []).extend(shifted(0.0))
     for piece, start in zip(path[1:-1], starts[1:-1]):
         table.internal.setdefault(piece.getID(), []).extend(shifted(float(start)))

@@ -60,7 +60,8 @@ def pair_envelope(pairs: Mapping[str, np.ndarray], command: np.ndarray, scenario
                     pairs["person_walk"], scenario["pedestrians"]["speed_mps"], period=scenario["decision_period_s"],
                     comfort_decel_mps2=vehicles["decel_mps2"], max_decel_mps2=vehicles["emergency_decel_mps2"],
                     reaction_s=reaction, stop_margin_m=settings["stop_margin_m"], assumption=settings["assumption"],
-                    accel=accel, max_accel_mps2=vehicles["accel_mps2"])  # SUMO keeps to the vType's accel (speed mode bit 1)
+                    accel=accel, max_accel_mps2=vehicles["accel_mps2"],  # SUMO keeps to the vType's accel (speed mode bit 1)
+                    clear_speed=pairs["conflict_speed"])
 
 
 def reachable_speed(decided: EnvelopeDecision, speed: np.ndarray, scenario: Mapping[str, Any]) -> np.ndarray:

@@ -19,12 +19,13 @@ from chicken_traffic.sumo.scenario import Scenario
 
 PAIR_COLUMNS = ["vehicle", "person", "crossing", "vehicle_distance", "pedestrian_distance", "half_width",
                 "vehicle_speed", "vehicle_desired", "vehicle_xy", "vehicle_angle", "person_xy", "person_speed",
-                "person_along", "person_across", "person_walk", "crossing_from", "crossing_to"]
+                "person_along", "person_across", "person_walk", "crossing_from", "crossing_to", "conflict_speed"]
 """``person_along``: the person's offset along the vehicle's path from the conflict point (m, positive
 ahead); ``person_across``: its offset across the vehicle's lane centre line, signed so that it walks
 toward positive values (negative before the centre line); ``person_walk``: its speed across the
 lane in that direction (m/s); ``crossing_from``, ``crossing_to``: the same offset of the crossing's
-ends, where it stepped on (negative) and where it steps off (positive)."""
+ends, where it stepped on (negative) and where it steps off (positive); ``conflict_speed``: the
+speed limit of the vehicle's lane at the conflict point."""
 
 
 @dataclass
@@ -135,7 +136,7 @@ class PairFinder:
                         rows.append((vehicle_id, person_id, conflict.crossing, distance, gap, conflict.half_width,
                                      r[speed_id], desired, r[position], r[angle_id], xy, person_speed,
                                      -(ux * dx + uy * dy), -(dx * nx + dy * ny),
-                                     person_speed * (sin_heading * nx + cos_heading * ny), *ends))
+                                     person_speed * (sin_heading * nx + cos_heading * ny), *ends, conflict.speed_limit))
         if not rows:
             return {}
         columns = zip(*rows)

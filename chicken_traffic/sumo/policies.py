@@ -46,7 +46,12 @@ has a pedestrian conflict ahead."""
 SPEED_MODE_ENVELOPE = 51
 """Speed mode 55 without bit 2 (respect the vType's deceleration): SUMO then applies a command at
 once, so an emergency stop at ``emergencyDecel`` happens within the step; the envelope limits each
-command's deceleration itself. With 55 SUMO caps braking at ``decel`` (measured, SUMO 1.28)."""
+command's deceleration itself. With 55 SUMO caps braking at ``decel`` (measured, SUMO 1.28). Used
+at mid-block crossings, where right of way is only against people."""
+SPEED_MODE_ENVELOPE_JUNCTION = 27
+"""Bits 0, 1, 3, 4: SUMO's own mode without bit 2, for crossings at junctions where vehicle streams
+cross: dropping right of way there makes vehicles collide with each other (measured on the grid),
+so SUMO keeps it, against people on priority crossings too."""
 
 STOP_MARGIN_M = 1.0
 """How far before the crossing's edge a yielding vehicle aims to stand."""

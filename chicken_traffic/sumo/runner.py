@@ -95,9 +95,8 @@ class Run:
         self.vehicle_policy = policies.VEHICLE_POLICIES[policy]
         self.enveloped = scenario["safety"] == "envelope" and self.vehicle_policy.plays_chicken
         """The safety envelope caps this run's policy vehicles (chicken_traffic.safety)."""
-        self.speed_mode = policies.SPEED_MODE_ENVELOPE if self.enveloped else self.vehicle_policy.speed_mode
-        self._commanded: set[str] = set()
-        """Vehicles whose speed the policy sets (SUMO's own driving is switched off for them)."""
+        self._commanded: dict[str, int] = {}
+        """Vehicles whose speed the policy sets (SUMO's own driving is switched off for them), and their speed mode."""
         self._slowed: dict[str, float] = {}
         """Chicken pedestrians walking below FAST, and at what speed."""
         self._present_vehicles: Any = {}
@@ -136,7 +135,7 @@ class Run:
         """Subscribe to new agents (and read their routes once); forget arrived ones."""
         for vehicle_id in results.get(tc.VAR_ARRIVED_VEHICLES_IDS, ()):
             self.vehicles.pop(vehicle_id, None)
-            self._commanded.discard(vehicle_id)
+            self._commanded.pop(vehicle_id, None)
         for person_id in results.get(tc.VAR_ARRIVED_PERSONS_IDS, ()):
             self.persons.pop(person_id, None)
             self._slowed.pop(person_id, None)
@@ -192,23 +191,35 @@ class Run:
         gap = np.array([gaps.get(v, 0.0) for v in pairs["vehicle"].tolist()])
         return np.where(gap > needed, self.scenario["vehicles"]["accel_mps2"], 0.0)
 
-    def _command_vehicles(self, sim: Any, vehicles: np.ndarray, command: np.ndarray, decided: EnvelopeDecision | None) -> None:
+    def _command_vehicles(self, sim: Any, pairs: dict[str, np.ndarray], command: np.ndarray, decided: EnvelopeDecision | None) -> None:
         """Each vehicle takes the slowest of its pairs' commands (``safety.slowest_per_agent``: under the
-        envelope, a committed vehicle clears); vehicles without one are given back to SUMO."""
+        envelope, a committed vehicle clears) in its speed mode; vehicles without one are given back to SUMO."""
+        vehicles = pairs["vehicle"]
         if decided is None:
             per_vehicle = slowest_per_agent(vehicles, command)
         else:
             per_vehicle = slowest_per_agent(vehicles, command, decided.state == COMMITTED, decided.pedestrian_inside)
+        modes = self._speed_modes(pairs, per_vehicle)
         for vehicle_id, speed in per_vehicle.items():
-            if vehicle_id not in self._commanded:
-                sim.vehicle.setSpeedMode(vehicle_id, self.speed_mode)
-                self._commanded.add(vehicle_id)
+            if self._commanded.get(vehicle_id) != modes[vehicle_id]:
+                sim.vehicle.setSpeedMode(vehicle_id, modes[vehicle_id])
+                self._commanded[vehicle_id] = modes[vehicle_id]
             sim.vehicle.setSpeed(vehicle_id, speed)
         for vehicle_id in [v for v in self._commanded if v not in per_vehicle]:  # no conflict ahead: SUMO drives again
-            self._commanded.discard(vehicle_id)
+            del self._commanded[vehicle_id]
             if vehicle_id in self._present_vehicles:
                 sim.vehicle.setSpeed(vehicle_id, -1)
                 sim.vehicle.setSpeedMode(vehicle_id, policies.SPEED_MODE_SUMO)
+
+    def _speed_modes(self, pairs: dict[str, np.ndarray], vehicles: dict[str, float]) -> dict[str, int]:
+        """The speed mode of each commanded vehicle: the policy's, or under the envelope 51 where all its
+        crossings are mid-block and 27 where one is at a junction of vehicle streams."""
+        if not self.enveloped:
+            return {vehicle_id: self.vehicle_policy.speed_mode for vehicle_id in vehicles}
+        mid_block, junction = self.conflicts.mid_block, self.conflicts.crossing_junction
+        at_junction = {v for v, c in zip(pairs["vehicle"].tolist(), pairs["crossing"].tolist()) if junction[c] not in mid_block}
+        return {vehicle_id: policies.SPEED_MODE_ENVELOPE_JUNCTION if vehicle_id in at_junction else policies.SPEED_MODE_ENVELOPE
+                for vehicle_id in vehicles}
 
     def _standing_times(self, pairs: dict[str, np.ndarray], now: float) -> np.ndarray:
         """How long (s) each pair's vehicle has stood (slower than ``STOPPED_SPEED_MPS``), 0 if moving.
@@ -249,7 +260,7 @@ class Run:
         pairs = self.pair_finder.pairs(vehicle_results, person_results, self.vehicles, self.persons) if vehicle_results and person_results else {}
         if not pairs:
             self._standing_since = {}
-            self._command_vehicles(sim, np.zeros(0, object), np.zeros(0), None)
+            self._command_vehicles(sim, {"vehicle": np.zeros(0, object), "crossing": np.zeros(0, object)}, np.zeros(0), None)
             self._pedestrian_commands(sim, {"person": np.zeros(0, object)}, np.zeros(0, bool), None)
             self._close_missing(set(), now, recorder)
             return
@@ -260,7 +271,7 @@ class Run:
         vehicle_decision = self.vehicle_controller.decide_distances(safe(dv), safe(dp))
         pedestrian_decision = self.pedestrian_controller.decide_distances(safe(dv), safe(dp))
         vehicle_command, decided = self._vehicle_commands(sim, pairs, live, vehicle_decision)
-        self._command_vehicles(sim, pairs["vehicle"], vehicle_command, decided)
+        self._command_vehicles(sim, pairs, vehicle_command, decided)
         pedestrian_command = self._pedestrian_commands(sim, pairs, live, pedestrian_decision)
         # every policy's pairs are judged by the envelope (for fault and emergency counts): an
         # observer's judgement at the desired speed where the envelope does not drive
