@@ -36,12 +36,15 @@ import numpy as np
 from chicken_traffic.controller import ChickenController, agent_controllers
 from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.fit import filter_observations, observations_from_columns
+from chicken_traffic.safety import BRAKE, EMERGENCY, EnvelopeDecision, envelope
 
 OBSERVATION_COLUMNS = (
     "subject", "crossing", "time_s", "pedestrian_distance_m", "vehicle_distance_m", "pedestrian_boxes", "vehicle_boxes",
     "game_boxes", "interesting", "pedestrian_action", "vehicle_action", "pedestrian_yield_prob", "vehicle_yield_prob",
 )
+SAFETY_MODES = ("envelope", "none")
 PAPER_INTERESTING_SHARE = 572 / 5773
+PAPER_EMERGENCY_STOPS, PAPER_CROSSINGS = 3, 540
 PAPER_PEDESTRIAN_WIN_RATE = 0.57
 
 
@@ -67,6 +70,16 @@ def default_config() -> dict[str, Any]:
         "start_speed_factor": 0.5,
         "speed_noise": 0.1,
         "max_time_s": 120.0,
+        # "envelope": the safety envelope plays the paper's dead-man's handle (a stop aborts the
+        # crossing, a pedestrian loss); "none": the pure model
+        "safety": "none",  # the paper's data: its handle stopped the pod 3 times in 540 crossings
+        "vehicle_length_m": 1.8,  # the pod
+        "vehicle_width_m": 1.0,
+        "pedestrian_radius_m": 0.24,
+        "band_margin_m": 0.2,
+        "stop_margin_m": 0.2,
+        "comfort_decel_mps2": 1.0,
+        "max_decel_mps2": 2.0,
     }
 
 
@@ -94,6 +107,14 @@ def _settings(config: Mapping[str, Any] | None) -> dict[str, Any]:
         low, high = settings[name]
         if not 0 < low <= high < math.inf:
             raise ChickenInputError(f"{name} must be (low, high) with 0 < low <= high, got {settings[name]!r}")
+    for name in ("vehicle_length_m", "vehicle_width_m", "pedestrian_radius_m", "comfort_decel_mps2", "max_decel_mps2"):
+        if isinstance(settings[name], bool) or not isinstance(settings[name], (int, float)) or not 0 < settings[name] < math.inf:
+            raise ChickenInputError(f"{name} must be a number > 0 and finite, got {settings[name]!r}")
+    for name in ("band_margin_m", "stop_margin_m"):
+        if isinstance(settings[name], bool) or not isinstance(settings[name], (int, float)) or not 0 <= settings[name] < math.inf:
+            raise ChickenInputError(f"{name} must be a number >= 0, got {settings[name]!r}")
+    if settings["safety"] not in SAFETY_MODES:
+        raise ChickenInputError(f"safety must be one of {', '.join(SAFETY_MODES)}, got {settings['safety']!r}")
     if not 0 < settings["slow_multiplier"] <= 1:
         raise ChickenInputError(f"slow_multiplier must be in (0, 1], got {settings['slow_multiplier']!r}")
     return settings
@@ -108,6 +129,10 @@ class Crossing:
     pedestrian_won: np.ndarray
     crashed: np.ndarray
     vehicle_start_m: np.ndarray
+    aborted: np.ndarray
+    """The envelope stopped the pod (the dead-man's handle): the crossing is a pedestrian loss."""
+    emergency: np.ndarray
+    """... braking harder than comfortably (an emergency stop)."""
 
 
 def simulate(config: Mapping[str, Any] | None = None) -> Iterator[Crossing]:
@@ -127,49 +152,71 @@ def _crossings(cfg: Mapping[str, Any]) -> Iterator[Crossing]:
                                             vehicle_seed=int(seeds[1]), pedestrian_seed=int(seeds[0]), **shared)
     vehicle_start = np.full(cfg["subjects"], float(cfg["vehicle_start_m"]))
     for index in range(cfg["crossings"]):
-        rows, arrival = _play_crossing(cfg, rng, pedestrian, vehicle, vehicle_start, index)
+        rows, arrival, aborted, emergency = _play_crossing(cfg, rng, pedestrian, vehicle, vehicle_start, index)
         pedestrian_at, vehicle_at = arrival
         both_arrived = np.isfinite(pedestrian_at) & np.isfinite(vehicle_at)
         gap = np.abs(np.where(both_arrived, pedestrian_at, 0.0) - np.where(both_arrived, vehicle_at, np.inf))
-        crashed = gap < pedestrian.config.effective_pass_time
-        won = (pedestrian_at < vehicle_at) & ~crashed
-        yield Crossing(index, rows, won, crashed, vehicle_start.copy())
+        crashed = (gap < pedestrian.config.effective_pass_time) & ~aborted
+        won = (pedestrian_at < vehicle_at) & ~crashed & ~aborted
+        yield Crossing(index, rows, won, crashed, vehicle_start.copy(), aborted, emergency)
         low, high = cfg["vehicle_start_range_m"]
         vehicle_start = np.clip(vehicle_start + np.where(won, -1.0, 1.0) * cfg["feedback_step_m"], low, high)
 
 
 def _play_crossing(cfg: Mapping[str, Any], rng: np.random.Generator, pedestrian: ChickenController, vehicle: ChickenController,
-                   vehicle_start: np.ndarray, index: int) -> tuple[dict[str, np.ndarray], tuple[np.ndarray, np.ndarray]]:
-    """Step one crossing of all subjects to its end; returns the pedestrians' decision rows and
-    the (pedestrian, vehicle) arrival times at the conflict point (inf: never arrived)."""
+                   vehicle_start: np.ndarray, index: int) -> tuple[dict[str, np.ndarray], tuple[np.ndarray, np.ndarray], np.ndarray, np.ndarray]:
+    """Step one crossing of all subjects to its end; returns the pedestrians' decision rows, the
+    (pedestrian, vehicle) arrival times at the conflict point (inf: never arrived), and which
+    crossings the envelope stopped (at all, and with an emergency stop)."""
     subjects, dt = cfg["subjects"], cfg["decision_period_s"]
     start = rng.uniform(*cfg["pedestrian_start_m"], size=subjects)
     distance = np.stack([start, vehicle_start.astype(float)])  # (pedestrian, vehicle) x subjects
     arrival = np.full((2, subjects), np.inf)
     fast = np.array([[cfg["pedestrian_fast_speed"]], [cfg["vehicle_fast_speed"]]])
+    speed = fast * np.array([[cfg["start_speed_factor"]], [1.0]]) * np.ones(subjects)
+    aborted = np.zeros(subjects, dtype=bool)
+    emergency = np.zeros(subjects, dtype=bool)
     blocks: list[dict[str, np.ndarray]] = []
     time = 0.0
-    while time < cfg["max_time_s"] and not np.all(np.isfinite(arrival)):
-        approaching = distance > 0
+    while time < cfg["max_time_s"] and not np.all(np.isfinite(arrival) | aborted):
+        approaching = (distance > 0) & ~aborted
         conflict = approaching[0] & approaching[1]
         vehicle_distance, pedestrian_distance = (np.where(conflict, d, np.nan) for d in (distance[1], distance[0]))
         ped = pedestrian.decide_distances(vehicle_distance, pedestrian_distance)
         car = vehicle.decide_distances(vehicle_distance, pedestrian_distance)
         walking = approaching[0]
         blocks.append(_rows(index, time, distance, ped, car, walking, cfg["pedestrian_box"]))
+        if cfg["safety"] == "envelope":
+            # a stop by the envelope is the dead-man's handle: the crossing is aborted, a pedestrian loss
+            state = _envelope(cfg, distance, speed, fast[1] * car.speed_multiplier).state
+            stopping = ~aborted & ~np.isfinite(arrival[1]) & np.isin(state, (BRAKE, EMERGENCY))
+            emergency |= stopping & (state == EMERGENCY)
+            aborted |= stopping
 
         travelled = start - distance[0]
         warm_up = np.minimum(travelled / cfg["acceleration_m"], 1.0) if cfg["acceleration_m"] > 0 else 1.0
         pace = cfg["start_speed_factor"] + (1 - cfg["start_speed_factor"]) * warm_up
         noise = np.clip(1 + cfg["speed_noise"] * rng.standard_normal(subjects), 0.5, 1.5)
-        speed = fast * np.stack([ped.speed_multiplier * pace * noise, car.speed_multiplier])
+        speed = np.where(aborted, 0.0, fast * np.stack([ped.speed_multiplier * pace * noise, car.speed_multiplier]))
         moved = distance - speed * dt
         reached = approaching & (moved <= 0) & ~np.isfinite(arrival)
-        arrival = np.where(reached, time + distance / speed, arrival)
+        arrival = np.where(reached, time + distance / np.where(speed > 0, speed, 1.0), arrival)
         distance = moved
         time += dt
     rows = {key: np.concatenate([block[key] for block in blocks]) for key in OBSERVATION_COLUMNS}
-    return rows, (arrival[0], arrival[1])
+    return rows, (arrival[0], arrival[1]), aborted, emergency
+
+
+def _envelope(cfg: Mapping[str, Any], distance: np.ndarray, speed: np.ndarray, command: np.ndarray) -> EnvelopeDecision:
+    """The envelope's decision for each subject's pod (``chicken_traffic.safety``): the zone is the
+    pedestrian's path widened by its radius plus the pod's length, the band the pod's path widened by
+    half its width, the radius and ``band_margin_m`` (both centred on the conflict point)."""
+    zone_half = cfg["pedestrian_radius_m"]
+    band_half = cfg["vehicle_width_m"] / 2 + cfg["pedestrian_radius_m"] + cfg["band_margin_m"]
+    return envelope(command, cfg["vehicle_fast_speed"], distance[1] - zone_half, 2 * zone_half + cfg["vehicle_length_m"],
+                    speed[1], distance[0] - band_half, distance[0] + band_half, speed[0], cfg["pedestrian_fast_speed"],
+                    period=cfg["decision_period_s"], comfort_decel_mps2=cfg["comfort_decel_mps2"],
+                    max_decel_mps2=cfg["max_decel_mps2"], stop_margin_m=cfg["stop_margin_m"])
 
 
 def _rows(index: int, time: float, distance: np.ndarray, ped: Any, car: Any, walking: np.ndarray, pedestrian_box: float) -> dict[str, np.ndarray]:
@@ -229,10 +276,14 @@ def summarise(crossings: list[Crossing], config: Mapping[str, Any] | None = None
         "pedestrian_win_rate_sd_per_subject": float(np.std(per_subject)) if per_subject else None,
         "crossings_won_by_pedestrian": float(won.mean()),
         "crash_rate": float(crashed.mean()),
+        "envelope_stops": int(np.sum([c.aborted.sum() for c in crossings])),
+        "envelope_stops_per_540_crossings": float(np.mean([c.aborted.mean() for c in crossings]) * PAPER_CROSSINGS),
+        "emergency_stops_per_540_crossings": float(np.mean([c.emergency.mean() for c in crossings]) * PAPER_CROSSINGS),
         "slow_share": float(kept.slow.mean()) if len(kept) else None,
         "filter_counts": counts,
         "paper": {"interesting_share": PAPER_INTERESTING_SHARE, "pedestrian_win_rate": PAPER_PEDESTRIAN_WIN_RATE,
-                  "pedestrian_win_rate_sd_per_subject": 0.08, "slow_share": 150 / 572},
+                  "pedestrian_win_rate_sd_per_subject": 0.08, "slow_share": 150 / 572,
+                  "envelope_stops_per_540_crossings": PAPER_EMERGENCY_STOPS},
     })
     return summary
 
@@ -246,7 +297,9 @@ def summary_text(summary: Mapping[str, Any]) -> str:
     return (f"interesting states: {share('interesting_share', 1)} of recorded rows after filtering "
             f"({share('interesting_share_unfiltered', 1)} before; paper 9.9%); pedestrian won {share('pedestrian_win_rate')} of them "
             f"(+-{share('pedestrian_win_rate_sd_per_subject')} per subject; paper 57% +-8%); SLOW in {share('slow_share')} of them "
-            f"(paper 26%); crossings won {share('crossings_won_by_pedestrian')}, crashes {share('crash_rate', 1)}")
+            f"(paper 26%); crossings won {share('crossings_won_by_pedestrian')}, crashes {share('crash_rate', 1)}; "
+            f"envelope stops {summary.get('envelope_stops_per_540_crossings', 0.0):.1f} per 540 crossings "
+            f"({summary.get('emergency_stops_per_540_crossings', 0.0):.1f} emergency; paper: 3 by the dead-man's handle)")
 
 
 def write_observations(rows: Mapping[str, np.ndarray], path: str | Path) -> None:

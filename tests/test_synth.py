@@ -127,3 +127,35 @@ def test_crossings_cut_by_the_time_limit_are_neither_won_nor_crashed():
     cut = list(simulate({**SMALL, "max_time_s": 5.0}))  # nobody reaches the conflict point in 5 s
     assert not np.any([c.pedestrian_won | c.crashed for c in cut])
     assert max(collect_rows(cut)["time_s"]) < 5.0
+
+
+def test_the_envelope_as_dead_mans_handle_aborts_crossings_and_no_crash_is_left():
+    pure = list(simulate({**SMALL, "crossings": 20}))
+    safe = list(simulate({**SMALL, "crossings": 20, "safety": "envelope"}))
+    assert np.stack([c.crashed for c in pure]).any()  # the pure model meets within the pass time
+    assert not np.stack([c.crashed for c in safe]).any()  # with the handle nobody does
+    aborted = np.stack([c.aborted for c in safe])
+    assert aborted.any() and not np.stack([c.aborted for c in pure]).any()
+    # an aborted crossing is a pedestrian loss, and its rows end where the pod stopped
+    assert not (aborted & np.stack([c.pedestrian_won for c in safe])).any()
+    summary = summarise(safe, {**SMALL, "crossings": 20, "safety": "envelope"})
+    assert summary["envelope_stops"] == aborted.sum()
+    assert summary["envelope_stops_per_540_crossings"] == pytest.approx(aborted.mean() * 540)
+    assert summary["paper"]["envelope_stops_per_540_crossings"] == 3
+
+
+def test_the_pod_is_stopped_where_it_could_no_longer_stop_short_of_the_pedestrians_path():
+    """The pod (0.2 m/s, braking 1 m/s^2 comfortably, 2 at most) from 4.3 m, people from 8.6 m at
+    0.4 m/s: both due at once. Zone: the person's path +- its radius 0.24 m. The pod keeps the option
+    while d - 0.24 - 0.2 (margin) - 0.2 * 0.5 (one period) >= 0.2^2 / (2 * 2), i.e. d >= 0.55 m (at SLOW,
+    0.1 m/s: d >= 0.49 m), and can stop comfortably while d - 0.24 >= 0.2^2 / 2: it stops in between."""
+    settings = {"subjects": 40, "crossings": 1, "seed": 0, "pedestrian_start_m": (8.6, 8.6), "speed_noise": 0.0,
+                "acceleration_m": 0.0, "safety": "envelope"}
+    (crossing,) = simulate(settings)
+    rows = crossing.rows
+    stopped = np.flatnonzero(crossing.aborted)
+    assert len(stopped) > 10
+    for subject in stopped:
+        last = rows["vehicle_distance_m"][rows["subject"] == subject][-1]  # its last decision: the stop
+        assert 0.26 <= last < 0.55, (subject, last)
+    assert not (crossing.pedestrian_won | crossing.crashed)[stopped].any()

@@ -25,6 +25,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--subjects", type=int, default=27, help="number of subjects (default 27)")
     parser.add_argument("--crossings", type=int, default=20, help="crossings per subject (default 20)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--safety", choices=("envelope", "none"), default="none",
+                        help="none (default): the pure model, as the paper's data; envelope: the safety envelope beneath "
+                        "the pod's game plays the dead-man's handle, its stop aborts a crossing (a pedestrian loss)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="any other experiment setting (chicken_traffic.experiment.default_config), e.g. speed_noise=0")
     parser.add_argument("--out", type=Path, required=True, help="observation file, .csv or .parquet")
@@ -37,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     if args.out.suffix.lower() not in (".csv", ".parquet"):
         raise ChickenInputError(f"--out {args.out} must end in .csv or .parquet")
     config = {"u_crash": args.u_crash, "vehicle_u_crash": args.vehicle_u_crash, "subjects": args.subjects,
-              "crossings": args.crossings, "seed": args.seed}
+              "crossings": args.crossings, "seed": args.seed, "safety": args.safety}
     for text in args.set:
         key, value = parse_setting(text)
         if isinstance(value, str):  # every experiment setting is a number, a pair or a flag
