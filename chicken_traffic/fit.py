@@ -764,6 +764,7 @@ def interval_envelope(result: FitResult, boxes: np.ndarray, curve: Callable[[np.
 
 
 def _interval_label(result: FitResult) -> str:
+    """The interval's legend entry; an open end reads as at most / at least the search bound."""
     low = f"≤{result.ci95[0]:.3g}" if result.lower_open else f"{result.ci95[0]:.3g}"
     high = f"≥{result.ci95[1]:.3g}" if result.upper_open else f"{result.ci95[1]:.3g}"
     return f"95% interval [{low}, {high}] s"

@@ -76,6 +76,17 @@ def test_a_spec_without_a_scenario_or_with_a_missing_one_is_one_line(tmp_path, c
     assert f"scenario file {tmp_path / 'nowhere.toml'} does not exist" in capsys.readouterr().err
 
 
+def test_the_example_spec_plans_every_combination_in_its_own_directory(tmp_path):
+    from chicken_traffic.sumo.sweep import load_spec, plan
+
+    spec = load_spec(ROOT / "scenarios" / "sweeps" / "penalty.toml")
+    tasks = plan(spec, tmp_path)
+    assert spec.values == {"penalties.vehicle_s": (3.0, 10.0, 100.0, 1000.0, 1e6)} and spec.decisions is False
+    assert len(tasks) == 5 * 2 * 3 * 3 * 5 == len({task.out_dir for task in tasks})
+    assert tasks[0].out_dir == tmp_path / "runs" / "chicken__assertive__ped50__seed0__penalties.vehicle_s=3"
+    assert {task.scenario["penalties"]["vehicle_s"] for task in tasks} == {3.0, 10.0, 100.0, 1000.0, 1e6}
+
+
 def first_vehicle_yield_probs(run_dir: Path) -> dict[tuple[str, str], float]:
     """Each interaction's first game: (vehicle boxes, pedestrian boxes) -> the vehicle's yield probability."""
     with open(run_dir / "interactions.csv") as handle:
@@ -113,6 +124,20 @@ def test_values_reach_the_runs_and_their_table(tmp_path):
     assert "![pareto](pareto.png)" in report and "| penalties.vehicle_s |" in report.replace("duration_s | ", "")
     for stem in ("pareto", "comparison", "vehicle_delay"):
         assert (out / f"{stem}.png").stat().st_size > 10_000 and (out / f"{stem}.svg").exists()
+
+
+def test_decisions_are_written_when_asked_and_asking_reruns_finished_runs(tmp_path):
+    spec = write_spec(tmp_path / "spec.toml", 'policies = ["chicken"]\npedestrian_policies = ["assertive"]\npedestrian_demand = [800]\n'
+                      "seeds = [0]\n[values]\nduration_s = [60]\n")
+    out = tmp_path / "out"
+    run_dir = out / "runs" / "chicken__assertive__ped800__seed0__duration_s=60"
+    assert main(["sweep", str(spec), "--out", str(out), "--quiet"]) == 0
+    assert not (run_dir / "decisions.csv").exists()
+    assert main(["sweep", str(spec), "--out", str(out), "--quiet", "--decisions"]) == 0
+    with open(run_dir / "decisions.csv") as handle:
+        decided = list(csv.DictReader(handle))
+    assert len(decided) > 0 and {row["vehicle_policy"] for row in decided} == {"chicken"}
+    assert results(out, ["attempts"]) == [{"attempts": 1}]  # run again, not skipped
 
 
 def refused_net(tmp_path: Path) -> Path:

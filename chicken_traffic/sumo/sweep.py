@@ -92,8 +92,9 @@ class RunTask:
 
     @property
     def record(self) -> dict[str, Any]:
-        """What a finished run's ``summary.json`` records under ``run`` (as JSON reads it back)."""
-        return json.loads(json.dumps({"spec": self.spec, "scenario": self.scenario.config}))
+        """What a finished run's ``summary.json`` records under ``run`` (as JSON reads it back): its
+        spec values, its whole scenario and whether it wrote decisions.csv (asking for them reruns it)."""
+        return json.loads(json.dumps({"spec": self.spec, "scenario": self.scenario.config, "decisions": self.decisions}))
 
 
 def _error(message: str) -> ChickenInputError:
