@@ -9,10 +9,17 @@ same spec values and scenario as the task (so a changed spec or scenario reruns 
 is tried :data:`ATTEMPTS` times, then recorded as failed (``failure.json``) while the sweep goes on.
 
 Executors (:func:`run_executor`): ``jobs`` local processes by default, or a Dask cluster. On a
-SLURM cluster, start the scheduler and workers with dask-jobqueue, e.g.
-``SLURMCluster(cores=1, processes=1, memory="2GB", walltime="02:00:00").scale(jobs=N)`` (one
-single-threaded worker per job: libsumo runs one simulation per process), and pass its
-``cluster.scheduler_address`` as ``--dask``; ``--out`` must be on a file system the workers share.
+SLURM cluster, start the scheduler and workers with dask-jobqueue in a Python process that stays
+up while the sweep runs::
+
+    cluster = SLURMCluster(cores=1, processes=1, memory="1GB", walltime="04:00:00",
+                           scheduler_options={"port": 8786},
+                           job_script_prologue=["source /shared/chicken-traffic/.venv/bin/activate"])
+    cluster.scale(jobs=64)           # 64 single-threaded workers: libsumo runs one simulation per process
+    print(cluster.scheduler_address)
+
+and pass that address as ``--dask``. The workers need this package installed and ``--out`` on a
+file system they share; a crosswalk run peaks at about 150 MB, a 3,000-agent grid run at about 210 MB.
 """
 
 from __future__ import annotations
