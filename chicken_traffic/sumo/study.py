@@ -26,8 +26,9 @@ from typing import Any
 from chicken_traffic.sumo.sweep import SweepResult, SweepSpec
 
 COUNTED = ["vehicle_mean_delay_s", "pedestrian_mean_delay_s", "interactions", "games_played", "near_misses", "collisions",
-           "collisions_sumo", "collisions_geometric", "vehicles_completed", "pedestrians_completed", "wall_seconds"]
-"""Metrics of a run's summary the comparison averages."""
+           "collisions_sumo", "collisions_geometric", "collisions_vehicle_at_fault", "collisions_pedestrian_caused",
+           "emergency_stops", "envelope_brakes", "vehicles_completed", "pedestrians_completed", "wall_seconds"]
+"""Metrics of a run's summary the comparison averages (one a summary lacks counts as undefined)."""
 RATES = ["collisions_per_1000_interactions", "near_misses_per_1000_interactions", "collisions_per_hour", "near_misses_per_hour"]
 """Metrics derived per run by :func:`exposure_rates`."""
 METRICS = COUNTED + RATES
@@ -101,7 +102,7 @@ def aggregate(records: list[dict[str, Any]], group_columns: list[str], seeds: Se
         row.update(runs=len(done), seeds=" ".join(str(r["seed"]) for r in done), failed=sum(r["status"] == "failed" for r in group),
                    complete={r["seed"] for r in done} == wanted)
         for metric in METRICS:
-            row[metric], row[f"{metric}_ci95_low"], row[f"{metric}_ci95_high"] = mean_ci95([with_rates(r)[metric] for r in done])
+            row[metric], row[f"{metric}_ci95_low"], row[f"{metric}_ci95_high"] = mean_ci95([with_rates(r).get(metric) for r in done])
         rows.append(row)
     return rows
 
