@@ -30,6 +30,8 @@ def to_rosbags(message, ros_type: str):
         value = getattr(message, name)
         if kind == Nodetype.NAME:
             values[name] = to_rosbags(value, detail)
+        elif kind == Nodetype.BASE and detail[0] == "byte":  # rosbags packs ROS's byte (an octet) as int8: the same bits
+            values[name] = value - 256 if value > 127 else value
         elif kind == Nodetype.BASE:
             values[name] = value
         else:  # ARRAY or SEQUENCE
@@ -98,9 +100,14 @@ game_infos = st.builds(
     player2discrete=int32s, player1yieldprob=doubles, player2yieldprob=doubles, player1_pose=poses, player2_pose=poses,
 )
 
+diagnostic_arrays = st.builds(m.DiagnosticArray, header=headers, status=st.lists(st.builds(
+    m.DiagnosticStatus, level=st.integers(0, 255), name=texts, message=texts, hardware_id=texts,
+    values=st.lists(st.builds(m.KeyValue, key=texts, value=texts), max_size=4)), max_size=3))
 
-@pytest.mark.parametrize("strategy", [twists, paths, pose_stamped, detections, markers, game_infos, people],
-                         ids=["Twist", "Path", "PoseWithCovarianceStamped", "Detection3DArray", "Marker", "GameInfo", "People"])
+
+@pytest.mark.parametrize("strategy", [twists, paths, pose_stamped, detections, markers, game_infos, people, diagnostic_arrays],
+                         ids=["Twist", "Path", "PoseWithCovarianceStamped", "Detection3DArray", "Marker", "GameInfo", "People",
+                              "DiagnosticArray"])
 @given(data=st.data())
 def test_cdr_bytes_equal_rosbags(strategy, data):
     assert_same_wire(data.draw(strategy))
@@ -119,6 +126,27 @@ def test_typical_messages_equal_rosbags():
     assert ours == bytes(store.serialize_cdr(to_rosbags(no_game, "pod2_msgs/msg/GameInfo"), "pod2_msgs/msg/GameInfo"))
 
 
+def test_diagnostics_bytes_by_hand():
+    """One DiagnosticArray laid out by hand from the CDR rules (strings: a 4-aligned uint32 length counting the NUL;
+    ``byte`` is one octet), independently of both serializers; rosbags agrees."""
+    message = m.DiagnosticArray(m.Header(m.Time(7, 9), ""), [m.DiagnosticStatus(2, "e", "", "h", [m.KeyValue("k", "v")])])
+    expected = bytes.fromhex(
+        "00010000"  # encapsulation: plain CDR, little endian
+        "07000000 09000000"  # header.stamp: sec, nanosec
+        "01000000 00 000000"  # header.frame_id "" (length 1: the NUL), 3 bytes of padding
+        "01000000"  # status: one element
+        "02 000000"  # level ERROR (one octet), padding to the next length
+        "02000000 6500 0000"  # name "e", padding
+        "01000000 00 000000"  # message "", padding
+        "02000000 6800 0000"  # hardware_id "h", padding
+        "01000000"  # values: one KeyValue
+        "02000000 6b00 0000"  # key "k", padding
+        "02000000 7600"  # value "v"
+    )
+    assert message.serialize() == expected
+    assert_same_wire(message)
+
+
 def test_type_names_are_ros2_dds_names():
     assert m.Twist.__idl_typename__ == "geometry_msgs::msg::dds_::Twist_"
     assert m.Header.__idl_typename__ == "std_msgs::msg::dds_::Header_"
@@ -126,6 +154,9 @@ def test_type_names_are_ros2_dds_names():
     assert m.Detection3DArray.__idl_typename__ == "vision_msgs::msg::dds_::Detection3DArray_"
     assert m.Marker.__idl_typename__ == "visualization_msgs::msg::dds_::Marker_"
     assert m.GameInfo.__idl_typename__ == "pod2_msgs::msg::dds_::GameInfo_"
+    assert m.DiagnosticArray.__idl_typename__ == "diagnostic_msgs::msg::dds_::DiagnosticArray_"
+    assert m.DiagnosticStatus.__idl_typename__ == "diagnostic_msgs::msg::dds_::DiagnosticStatus_"
+    assert m.KeyValue.__idl_typename__ == "diagnostic_msgs::msg::dds_::KeyValue_"
 
 
 @pytest.mark.parametrize("ros_type", sorted(m.ROS_TYPES))

@@ -8,6 +8,7 @@ the ``.msg`` definitions of ROS 2 Humble (identical on the wire in Jazzy and Kil
 ``id`` (the tracker's id); the older ``source_cloud``, ``is_tracking`` and ``tracking_id`` are gone.
 ``GameInfo`` is the pod's ``pod2_msgs/msg/GameInfo`` (``msg/GameInfo.msg`` beside this file);
 ``People`` is ``people_msgs/msg/People`` (wg-perception/people), tracked people with velocities.
+``DiagnosticArray`` is ROS's standard ``diagnostic_msgs/msg/DiagnosticArray`` (``byte`` is IDL ``octet``).
 """
 
 # No `from __future__ import annotations`: cyclonedds resolves field types from live annotations.
@@ -215,6 +216,32 @@ class GameInfo(IdlStruct, typename="pod2_msgs::msg::dds_::GameInfo_"):
     player2_pose: Pose = field(default_factory=Pose)
 
 
+@dataclass
+class KeyValue(IdlStruct, typename="diagnostic_msgs::msg::dds_::KeyValue_"):
+    key: str = ""
+    value: str = ""
+
+
+@dataclass
+class DiagnosticStatus(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticStatus_"):
+    level: t.byte = 0
+    name: str = ""
+    message: str = ""
+    hardware_id: str = ""
+    values: t.sequence[KeyValue] = field(default_factory=list)
+
+    OK = 0
+    WARN = 1
+    ERROR = 2
+    STALE = 3
+
+
+@dataclass
+class DiagnosticArray(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticArray_"):
+    header: Header = field(default_factory=Header)
+    status: t.sequence[DiagnosticStatus] = field(default_factory=list)
+
+
 def ros_type_name(message_type: type[IdlStruct]) -> str:
     """The ROS 2 name ``pkg/msg/Name`` of a message class, from its DDS type name."""
     package, _, name = message_type.__idl_typename__.replace("::", "/").rpartition("/")
@@ -226,7 +253,7 @@ ROS_TYPES: dict[str, type[IdlStruct]] = {
     for cls in (Time, Duration, Header, String, ColorRGBA, Point, Vector3, Quaternion, Pose, PoseStamped,
                 PoseWithCovariance, PoseWithCovarianceStamped, Twist, Path, ObjectHypothesis,
                 ObjectHypothesisWithPose, BoundingBox3D, Detection3D, Detection3DArray, Person, People, CompressedImage,
-                UVCoordinate, MeshFile, Marker, GameInfo)
+                UVCoordinate, MeshFile, Marker, GameInfo, KeyValue, DiagnosticStatus, DiagnosticArray)
 }
 """Every message class by its ROS 2 name, e.g. ``"geometry_msgs/msg/Twist"``."""
 
