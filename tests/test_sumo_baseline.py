@@ -48,3 +48,20 @@ def test_sumo_default_vehicles_yield_on_the_zebra(tmp_path):
     scenario = load_scenario(SCENARIOS / "crosswalk.toml").with_overrides(duration_s=300.0, **{"pedestrians.per_hour": 800.0})
     summary = simulate(scenario, "sumo-default", "assertive", tmp_path, progress=False, decisions=False)
     assert summary["interactions"] > 50 and summary["collisions_sumo"] == 0 and summary["collisions_geometric"] == 0
+
+
+def test_compressed_outputs_hold_the_same_run(tmp_path):
+    """A study's runs write gzipped files (SUMO reads and writes .gz itself): the same trips and interactions."""
+    import gzip
+
+    scenario = load_scenario(SCENARIOS / "crosswalk.toml").with_overrides(duration_s=120.0)
+    plain = simulate(scenario, "chicken", "chicken", tmp_path / "plain", progress=False)
+    packed = simulate(scenario, "chicken", "chicken", tmp_path / "packed", progress=False, compressed=True)
+    drop = ("wall_seconds",)
+    assert {k: v for k, v in plain.items() if k not in drop} == {k: v for k, v in packed.items() if k not in drop}
+    for name in ("interactions.csv", "agents.csv", "decisions.csv", "routes.rou.xml"):
+        with gzip.open(tmp_path / "packed" / f"{name}.gz", "rt") as handle:
+            assert handle.read() == (tmp_path / "plain" / name).read_text()
+    with gzip.open(tmp_path / "packed" / "tripinfo.xml.gz", "rt") as handle:
+        assert [t.attrib for t in ET.fromstring(handle.read()).iter("tripinfo")] == \
+               [t.attrib for t in ET.parse(tmp_path / "plain" / "tripinfo.xml").getroot().iter("tripinfo")]

@@ -60,7 +60,8 @@ def test_compare_prints_a_table_and_writes_plots(tmp_path, capsys):
     assert "![pareto](pareto.png)" in (tmp_path / "report.md").read_text()
     summaries = sorted(tmp_path.glob("runs/*/summary.json"))
     assert [p.parent.name for p in summaries][:2] == ["always-yield__assertive__ped100__seed0", "always-yield__assertive__ped100__seed1"]
-    assert len(summaries) == 8 and not list(tmp_path.glob("runs/*/decisions.csv"))
+    assert len(summaries) == 8 and not list(tmp_path.glob("runs/*/decisions.csv*"))
+    assert len(list(tmp_path.glob("runs/*/tripinfo.xml.gz"))) == 8  # a study's outputs are gzipped
     written = [p.stat().st_mtime_ns for p in summaries]
     assert main(args) == 0  # the same comparison again: every run is finished, none is redone
     assert [p.stat().st_mtime_ns for p in summaries] == written

@@ -4,6 +4,7 @@ Ctrl-C and resuming (real SUMO runs through libsumo, kept short)."""
 from __future__ import annotations
 
 import csv
+import gzip
 import json
 import os
 import signal
@@ -89,7 +90,7 @@ def test_the_example_spec_plans_every_combination_in_its_own_directory(tmp_path)
 
 def first_vehicle_yield_probs(run_dir: Path) -> dict[tuple[str, str], float]:
     """Each interaction's first game: (vehicle boxes, pedestrian boxes) -> the vehicle's yield probability."""
-    with open(run_dir / "interactions.csv") as handle:
+    with gzip.open(run_dir / "interactions.csv.gz", "rt") as handle:  # a study's outputs are gzipped
         return {(row["vehicle_boxes"], row["pedestrian_boxes"]): float(row["vehicle_yield_prob"])
                 for row in csv.DictReader(handle) if row["vehicle_yield_prob"]}
 
@@ -107,7 +108,7 @@ def test_values_reach_the_runs_and_their_table(tmp_path):
         assert run_dir.name.endswith(f"__duration_s=120__penalties.vehicle_s={'3' if row['penalties.vehicle_s'] == 3 else '1000000'}")
         recorded = json.loads((run_dir / "summary.json").read_text())["run"]
         assert recorded["scenario"]["penalties"]["vehicle_s"] == row["penalties.vehicle_s"]
-        assert not (run_dir / "decisions.csv").exists()  # a study writes per-step decisions only when asked
+        assert not list(run_dir.glob("decisions.csv*"))  # a study writes per-step decisions only when asked
     compared = 0
     for seed in (0, 1):
         # in a state met in both runs, the vehicle that a crash costs 1e6 s yields more often than one it costs 3 s
@@ -132,9 +133,9 @@ def test_decisions_are_written_when_asked_and_asking_reruns_finished_runs(tmp_pa
     out = tmp_path / "out"
     run_dir = out / "runs" / "chicken__assertive__ped800__seed0__duration_s=60"
     assert main(["sweep", str(spec), "--out", str(out), "--quiet"]) == 0
-    assert not (run_dir / "decisions.csv").exists()
+    assert not list(run_dir.glob("decisions.csv*"))
     assert main(["sweep", str(spec), "--out", str(out), "--quiet", "--decisions"]) == 0
-    with open(run_dir / "decisions.csv") as handle:
+    with gzip.open(run_dir / "decisions.csv.gz", "rt") as handle:
         decided = list(csv.DictReader(handle))
     assert len(decided) > 0 and {row["vehicle_policy"] for row in decided} == {"chicken"}
     assert results(out, ["attempts"]) == [{"attempts": 1}]  # run again, not skipped

@@ -12,6 +12,7 @@ import numpy as np
 
 from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.sumo.conflicts import ConflictMap
+from chicken_traffic.sumo.metrics import open_text
 from chicken_traffic.sumo.scenario import Scenario
 
 CONTROLLED, PLAIN, WALKER = "controlled", "plain", "walker"
@@ -148,5 +149,6 @@ def write_routes(scenario: Scenario, conflicts: ConflictMap, path: Path, pedestr
         root.append(element)
     ET.indent(root)
     path.parent.mkdir(parents=True, exist_ok=True)
-    ET.ElementTree(root).write(path, encoding="unicode", xml_declaration=True)
+    with open_text(path, "w") as handle:
+        ET.ElementTree(root).write(handle, encoding="unicode", xml_declaration=True)
     return {element.get("id") for _, element in items if element.get("type") == CONTROLLED}

@@ -9,6 +9,7 @@ before it until both have cleared it.
 from __future__ import annotations
 
 import csv
+import gzip
 import json
 import math
 import os
@@ -34,6 +35,16 @@ INTERACTION_COLUMNS = [
     "envelope_brake", "emergency_stop", "pedestrian_broke_assumption", "collision_vehicle_at_fault",
 ]
 AGENT_COLUMNS = ["agent_id", "kind", "completed", "depart_s", "duration_s", "delay_s"]
+
+
+def open_text(path: Path, mode: str = "r"):
+    """A text file, gzip-compressed when its name ends in ``.gz`` (SUMO reads and writes those too)."""
+    return gzip.open(path, mode + "t", newline="") if path.suffix == ".gz" else path.open(mode, newline="")
+
+
+def output_name(name: str, compressed: bool) -> str:
+    """A run's output file name: ``name``, or ``name.gz`` for compressed outputs (studies of many runs)."""
+    return name + ".gz" if compressed else name
 
 
 def separation(pedestrian_xy: np.ndarray, front_xy: np.ndarray, angle_deg: np.ndarray, length: float, width: float,
@@ -136,13 +147,14 @@ class Interaction:
 class Recorder:
     """Streams decisions and interactions to ``out_dir`` and keeps the counts for the summary."""
 
-    def __init__(self, out_dir: Path, decisions: bool = True) -> None:
+    def __init__(self, out_dir: Path, decisions: bool = True, compressed: bool = False) -> None:
         out_dir.mkdir(parents=True, exist_ok=True)
         self.out_dir = out_dir
-        decisions_path = out_dir / "decisions.csv"
-        decisions_path.unlink(missing_ok=True)  # never leave an earlier run's rows beside this run's outputs
-        self._decisions_file = decisions_path.open("w", newline="") if decisions else None
-        self._interactions_file = (out_dir / "interactions.csv").open("w", newline="")
+        decisions_path = out_dir / output_name("decisions.csv", compressed)
+        for earlier in ("decisions.csv", "decisions.csv.gz"):  # never leave an earlier run's rows beside this run's
+            (out_dir / earlier).unlink(missing_ok=True)
+        self._decisions_file = open_text(decisions_path, "w") if decisions else None
+        self._interactions_file = open_text(out_dir / output_name("interactions.csv", compressed), "w")
         self.decisions = csv.writer(self._decisions_file) if decisions else None
         """Rows in DECISION_COLUMNS order; None when per-step decisions are not recorded."""
         self.interactions = csv.DictWriter(self._interactions_file, INTERACTION_COLUMNS)
@@ -203,8 +215,9 @@ def agent_delays(tripinfo: Path, agents_csv: Path) -> dict[str, Any]:
     rows = []
     if tripinfo.exists():
         try:
-            root = ET.parse(tripinfo).getroot()
-        except ET.ParseError:
+            with open_text(tripinfo) as handle:
+                root = ET.parse(handle).getroot()
+        except (ET.ParseError, EOFError, gzip.BadGzipFile):  # cut short by an interrupted run: what was written counts
             root = ET.Element("tripinfos")
         for trip in root.iter("tripinfo"):
             rows.append({"agent_id": trip.get("id"), "kind": "vehicle", "completed": int(float(trip.get("arrival", "-1")) >= 0),
@@ -217,7 +230,7 @@ def agent_delays(tripinfo: Path, agents_csv: Path) -> dict[str, Any]:
                          "depart_s": float(person.get("depart")),
                          "duration_s": sum(float(w.get("duration", "0")) for w in walks),
                          "delay_s": sum(float(w.get("timeLoss", "0")) for w in walks) + max(float(person.get("departDelay", "0") or 0), 0.0)})
-    with agents_csv.open("w", newline="") as handle:
+    with open_text(agents_csv, "w") as handle:
         writer = csv.DictWriter(handle, AGENT_COLUMNS)
         writer.writeheader()
         writer.writerows(rows)

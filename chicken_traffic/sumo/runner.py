@@ -53,15 +53,16 @@ def controllers(scenario: Scenario) -> tuple[ChickenController, ChickenControlle
     )
 
 
-def sumo_command(net: Path, routes: Path, out_dir: Path, scenario: Scenario, gui: bool) -> list[str]:
-    """The sumo (or sumo-gui) command line of a run."""
+def sumo_command(net: Path, routes: Path, out_dir: Path, scenario: Scenario, gui: bool, compressed: bool = False) -> list[str]:
+    """The sumo (or sumo-gui) command line of a run (``compressed``: SUMO writes its outputs gzipped)."""
+    name = lambda file: str(out_dir / metrics.output_name(file, compressed))
     return [
         backend.binary("sumo-gui" if gui else "sumo"), "-n", str(net), "-r", str(routes),
         "--step-length", f"{scenario['step_length_s']:g}", "--end", f"{scenario['duration_s']:g}",
         "--seed", str(scenario["seed"]), "--collision.action", "warn", "--collision.check-junctions", "true",
-        "--collision.mingap-factor", "0", "--collision-output", str(out_dir / "collisions.xml"),
+        "--collision.mingap-factor", "0", "--collision-output", name("collisions.xml"),
         "--pedestrian.striping.dawdling", "0", "--time-to-teleport", "-1", "--no-step-log", "true",
-        "--no-warnings", "true", "--tripinfo-output", str(out_dir / "tripinfo.xml"),
+        "--no-warnings", "true", "--tripinfo-output", name("tripinfo.xml"),
         "--tripinfo-output.write-unfinished", "true", "--ignore-route-errors", "true",
         *(["--start", "--quit-on-end"] if gui else []),
     ]
@@ -72,13 +73,14 @@ class Run:
 
     def __init__(self, scenario: Scenario, policy: str, pedestrian_policy: str, out_dir: Path, gui: bool = False,
                  progress: bool = True, conflicts: ConflictMap | None = None, traci: bool = False,
-                 decisions: bool = True) -> None:
+                 decisions: bool = True, compressed: bool = False) -> None:
         if policy not in VEHICLE_POLICIES:
             raise ChickenInputError(f"vehicle policy {policy!r} is not one of {', '.join(VEHICLE_POLICIES)}")
         if pedestrian_policy not in PEDESTRIAN_POLICIES:
             raise ChickenInputError(f"pedestrian policy {pedestrian_policy!r} is not one of {', '.join(PEDESTRIAN_POLICIES)}")
         self.scenario, self.policy, self.pedestrian_policy = scenario, policy, pedestrian_policy
         self.out_dir, self.gui, self.progress, self.decisions = Path(out_dir), gui, progress, decisions
+        self.compressed = compressed
         self.traci = traci or gui  # sumo-gui needs TraCI's socket; libsumo otherwise (faster)
         self.net = resolve_net(scenario["net"])
         self.conflicts = conflicts or build_conflict_map(self.net)
@@ -106,13 +108,13 @@ class Run:
     # -- set-up -----------------------------------------------------------------------------
     def _start(self) -> Any:
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        routes = self.out_dir / "routes.rou.xml"
+        routes = self.out_dir / metrics.output_name("routes.rou.xml", self.compressed)
         ignores = self.pedestrian_policy in ("chicken", "assertive")
         self.controlled_ids = demand.write_routes(self.scenario, self.conflicts, routes, pedestrian_ignores_vehicles=ignores)
         sim = backend.simulator(self.traci)
         try:
             with backend.native_stderr(self.out_dir / "sumo-errors.log"):
-                sim.start(sumo_command(self.net, routes, self.out_dir, self.scenario, self.gui))
+                sim.start(sumo_command(self.net, routes, self.out_dir, self.scenario, self.gui, self.compressed))
         except Exception as exc:  # libsumo and traci raise their own types; all mean SUMO refused the input
             raise ChickenInputError(f"SUMO could not start the scenario: {self._sumo_error(exc)}") from None
         sim.simulation.subscribe([tc.VAR_DEPARTED_VEHICLES_IDS, tc.VAR_DEPARTED_PERSONS_NUMBER,
@@ -362,7 +364,7 @@ class Run:
 
         sc = self.scenario
         sim = self._start()
-        recorder = metrics.Recorder(self.out_dir, decisions=self.decisions)
+        recorder = metrics.Recorder(self.out_dir, decisions=self.decisions, compressed=self.compressed)
         every = max(1, round(sc["decision_period_s"] / sc["step_length_s"]))
         steps = int(round(sc["duration_s"] / sc["step_length_s"]))
         complete, step, started = False, 0, time.perf_counter()
@@ -402,7 +404,8 @@ class Run:
         return summary
 
     def _summary(self, recorder: metrics.Recorder, complete: bool, sim_seconds: float, wall: float) -> dict[str, Any]:
-        delays = metrics.agent_delays(self.out_dir / "tripinfo.xml", self.out_dir / "agents.csv")
+        name = lambda file: self.out_dir / metrics.output_name(file, self.compressed)
+        delays = metrics.agent_delays(name("tripinfo.xml"), name("agents.csv"))
         return {
             "scenario": self.scenario.name, "net": str(self.scenario["net"]), "policy": self.policy,
             "pedestrian_policy": self.pedestrian_policy, "seed": self.scenario["seed"],
@@ -441,12 +444,12 @@ def _texts(values: np.ndarray) -> list[str]:
 
 
 def simulate(scenario: Scenario, policy: str, pedestrian_policy: str, out_dir: Path, gui: bool = False,
-             progress: bool = True, traci: bool = False, decisions: bool = True) -> dict[str, Any]:
+             progress: bool = True, traci: bool = False, decisions: bool = True, compressed: bool = False) -> dict[str, Any]:
     """Run ``scenario`` once with the given policies; outputs go to ``out_dir``; returns the summary.
 
     ``traci``: drive SUMO through TraCI's socket instead of libsumo (``gui`` implies it).
     ``decisions``: write ``decisions.csv``, a row per live pair per decision step (large: studies
-    of many runs leave it off).
+    of many runs leave it off). ``compressed``: every output file gzipped (``.gz`` added to its name).
     """
     return Run(scenario, policy, pedestrian_policy, out_dir, gui=gui, progress=progress, traci=traci,
-               decisions=decisions).execute()
+               decisions=decisions, compressed=compressed).execute()

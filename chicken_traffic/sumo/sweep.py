@@ -330,8 +330,9 @@ def execute(task: RunTask) -> dict[str, Any]:
         return {"status": "cancelled"}
     _worker.update(running=True, interrupted=False)
     try:
+        # a study's runs are many: their outputs go gzipped (interactions.csv.gz, tripinfo.xml.gz, ...)
         summary = simulate(task.scenario, spec["policy"], spec["pedestrian_policy"], task.out_dir, progress=False,
-                           decisions=task.decisions)
+                           decisions=task.decisions, compressed=True)
         if summary["complete"]:
             write_summary(summary_path, {**summary, "run": task.record})
             (task.out_dir / FAILURE_FILE).unlink(missing_ok=True)
