@@ -167,3 +167,10 @@ def test_each_agent_takes_its_slowest_command_unless_committed_to_clearing():
     assert slowest_per_agent(agents, speeds, committed, np.zeros(5, dtype=bool)) == {"a": 3.0, "c": 9.0}
     # inside the band it still binds
     assert slowest_per_agent(agents, speeds, committed, np.array([False] * 4 + [True])) == {"a": 3.0, "c": 2.0}
+
+
+def test_clearing_first_counts_the_turns_speed_limit():
+    # 15 m + 6 m at 13.89 m/s clears in 1.51 s, before the person enters at 2.31 s; through a turn
+    # taken at 6.5 m/s it takes 3.2 s: not first, and 15 m out (c) holds at neither speed
+    assert one(FAST_CAR, 15.0, FAST_CAR, 3.0, 5.3)[0] == FREE
+    assert one(FAST_CAR, 15.0, FAST_CAR, 3.0, 5.3, clear_speed=6.5)[0] == EMERGENCY

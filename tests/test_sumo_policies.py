@@ -1,5 +1,7 @@
 """Safety properties of the speed commands, and the geometry of separations and near misses."""
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given
@@ -32,6 +34,20 @@ def test_a_yielding_vehicle_can_stop_before_the_crossing(desired, distance, dece
     speed = float(policies.yielding_speed(desired, distance, decel))
     room = max(distance - policies.STOP_MARGIN_M, 0.0)
     assert speed**2 / (2 * decel) <= room + 1e-9
+
+
+@given(speeds, st.floats(min_value=0.0, max_value=500.0), st.floats(min_value=0.1, max_value=10.0), st.floats(0.0, 2.0))
+def test_a_yielding_vehicle_holding_its_command_for_a_period_can_still_stop(desired, distance, decel, period):
+    speed = float(policies.yielding_speed(desired, distance, decel, period))
+    room = max(distance - policies.STOP_MARGIN_M, 0.0)
+    assert speed * period + speed**2 / (2 * decel) <= room + 1e-6
+    assert speed == pytest.approx(desired) or speed * period + speed**2 / (2 * decel) == pytest.approx(room, abs=1e-6)
+
+
+def test_yielding_speed_by_hand():
+    # 22 m to the crossing, 1 m margin, 4.5 m/s^2, held 0.5 s: v * 0.5 + v^2 / 9 = 21 -> v = 11.6 (continuous: 13.7)
+    assert float(policies.yielding_speed(20.0, 22.0, 4.5, 0.5)) == pytest.approx(4.5 * (math.sqrt(0.25 + 42 / 4.5) - 0.5))
+    assert float(policies.yielding_speed(20.0, 22.0, 4.5)) == pytest.approx(math.sqrt(2 * 4.5 * 21))
 
 
 def test_a_vehicle_already_on_the_crossing_clears_it():

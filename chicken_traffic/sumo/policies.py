@@ -70,18 +70,22 @@ def modulated_speed(desired: np.ndarray, multiplier: np.ndarray) -> np.ndarray:
     return _clean_desired(desired) * clean_multiplier(multiplier)
 
 
-def yielding_speed(desired: np.ndarray, distance_to_crossing: np.ndarray, decel: float) -> np.ndarray:
-    """The speed from which braking at ``decel`` stops ``STOP_MARGIN_M`` before the crossing:
-    ``min(desired, sqrt(2 * decel * max(distance - margin, 0)))``.
+def yielding_speed(desired: np.ndarray, distance_to_crossing: np.ndarray, decel: float, period: float = 0.0) -> np.ndarray:
+    """The fastest speed to hold for the next ``period`` from which braking at ``decel`` still stops
+    ``STOP_MARGIN_M`` before the crossing: the root of ``v * period + v**2 / (2 decel) = room``,
+    ``v = decel * (sqrt(period**2 + 2 room / decel) - period)`` with ``room = distance - margin``
+    (``period`` 0: the continuous braking curve ``sqrt(2 decel room)``), capped at desired.
 
     A vehicle whose front is already on the crossing (negative distance) clears it at the desired
     speed rather than stopping on it. NaN distances stop.
     """
     desired = _clean_desired(desired)
     distance = np.asarray(distance_to_crossing, dtype=float)
-    decel = min(float(decel), 1e6) if np.isfinite(decel) and decel > 0 else 0.0
+    decel = min(float(decel), 1e6) if np.isfinite(decel) and decel > 1e-6 else 0.0  # no braking to speak of: stop
     room = np.clip(np.where(np.isfinite(distance), distance - STOP_MARGIN_M, 0.0), 0.0, 1e9)  # clipped: no overflow
-    return np.where(np.isfinite(distance) & (distance < 0), desired, np.minimum(desired, np.sqrt(2.0 * decel * room)))
+    period = max(float(period), 0.0)
+    reachable = decel * (np.sqrt(period**2 + 2.0 * room / decel) - period) if decel > 0 else np.zeros_like(room)
+    return np.where(np.isfinite(distance) & (distance < 0), desired, np.minimum(desired, reachable))
 
 
 def ttc_margin_passes(vehicle_distance: np.ndarray, vehicle_speed: np.ndarray, pedestrian_distance: np.ndarray,
@@ -125,7 +129,7 @@ def _never_yield(pairs: Mapping[str, np.ndarray], multiplier: np.ndarray, scenar
 
 def _always_yield(pairs: Mapping[str, np.ndarray], multiplier: np.ndarray, scenario: Mapping[str, Any]) -> np.ndarray:
     return yielding_speed(pairs["vehicle_desired"], pairs["vehicle_distance"] - pairs["half_width"],
-                          scenario["vehicles"]["decel_mps2"])
+                          scenario["vehicles"]["decel_mps2"], scenario["decision_period_s"])
 
 
 def _ttc_margin(pairs: Mapping[str, np.ndarray], multiplier: np.ndarray, scenario: Mapping[str, Any]) -> np.ndarray:
