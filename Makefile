@@ -18,12 +18,12 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[all,dev]'
 	touch $@
 
-# The model curves, then the default study: the four vehicle policies against assertive and Chicken
-# pedestrians over a range of pedestrian demand on the crosswalk (about two minutes on 2 cores).
+# The model curves, then the default study: the five vehicle policies against assertive and Chicken
+# pedestrians at three pedestrian demands, three seeds each (90 SUMO runs; see the README for its time).
 run: $(VENV)/.installed-run
 	$(BIN)/chicken-traffic curve --out results/curves
 	$(BIN)/chicken-traffic compare scenarios/crosswalk.toml --pedestrians assertive chicken \
-		--pedestrian-demand 50 100 200 400 800 --seeds 0 1 --out results/study
+		--pedestrian-demand 50 200 800 --seeds 0 1 2 --out results/study
 
 test: $(VENV)/.installed-test
 	$(BIN)/python -m pytest

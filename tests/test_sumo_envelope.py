@@ -101,3 +101,22 @@ def test_no_contact_in_sumos_collision_output_where_the_pure_game_collides(tmp_p
     assert min(float(r["min_separation_m"]) for r in interactions) > 0
     assert runs["envelope"]["emergency_stops"] == sum(int(r["emergency_stop"]) for r in interactions) > 0
     assert runs["envelope"]["envelope_brakes"] == sum(int(r["envelope_brake"]) for r in interactions) > 0
+
+
+def test_mid_block_crossings_are_told_from_junctions_of_vehicle_streams():
+    assert build_conflict_map(resolve_net("crosswalk")).mid_block == {"C"}  # two roads in: the zebra's street
+    grid = build_conflict_map(resolve_net("grid"))
+    assert "D3" not in grid.mid_block and grid.mid_block == {"A0", "A6", "G0", "G6"}  # only the corners
+
+
+def test_on_a_mid_block_zebra_the_envelope_does_not_hand_the_car_back_to_sumos_yielding(tmp_path):
+    # the person steps on 3 s after the car has passed: the car clears first at full speed, where SUMO's
+    # own right of way (speed modes with bit 3) would brake it for the person heading for the zebra
+    scenario = trial(tmp_path, 13.89, 110.0, 3.0, 6.945, safety="envelope")
+    summary = simulate(scenario, "chicken", "assertive", tmp_path / "out", progress=False)
+    (interaction,) = rows(tmp_path / "out" / "interactions.csv")
+    assert interaction["passed_first"] == "vehicle" and summary["collisions"] == 0
+    assert float(interaction["vehicle_min_speed_mps"]) > 12.0
+    sumo = simulate(scenario, "sumo-default", "assertive", tmp_path / "sumo", progress=False)
+    (yielded,) = rows(tmp_path / "sumo" / "interactions.csv")
+    assert float(yielded["vehicle_min_speed_mps"]) < 12.0 and sumo["collisions"] == 0

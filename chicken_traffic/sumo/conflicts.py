@@ -153,8 +153,8 @@ def build_conflict_map(net_path: Path) -> ConflictMap:
         x, y = net.getNode(node_id).getCoord()[:2]
         radius = max(float(np.max(np.hypot(shape[:, 0] - x, shape[:, 1] - y))) for _, shape, _ in node_crossings)
         junctions[node_id] = (float(x), float(y), radius)
-    mid_block = frozenset(node_id for node_id in by_node
-                          if len([e for e in net.getNode(node_id).getIncoming() if e.allows("passenger")]) <= 2)
+    roads_in = lambda node_id: [e for e in net.getNode(node_id).getIncoming() if e.getFunction() == "" and e.allows("passenger")]
+    mid_block = frozenset(node_id for node_id in by_node if len(roads_in(node_id)) <= 2)
     crossing_junction = {crossing_id: node_id for node_id, found in by_node.items() for crossing_id, _, _ in found}
     table = ConflictMap(crossing_ids=sorted(crossing_edges), net=net, reach=reach, ends=ends, junctions=junctions,
                         crossing_junction=crossing_junction, mid_block=mid_block)
