@@ -134,13 +134,17 @@ class Scenario:
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario TOML file."""
     path = Path(path)
+    return Scenario(path, validate(_merge(default_config(), read_toml(path, "scenario"), "")))
+
+
+def read_toml(path: Path, what: str) -> dict[str, Any]:
+    """The TOML file ``path`` as a dict; one error naming ``what`` it is when missing or not TOML."""
     if not path.is_file():
-        raise ChickenInputError(f"scenario file {path} does not exist")
+        raise ChickenInputError(f"{what} file {path} does not exist")
     try:
-        data = tomllib.loads(path.read_text())
+        return tomllib.loads(path.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ChickenInputError(f"scenario {path} is not valid TOML: {exc}") from None
-    return Scenario(path, validate(_merge(default_config(), data, "")))
+        raise ChickenInputError(f"{what} {path} is not valid TOML: {exc}") from None
 
 
 def _merge(defaults: dict[str, Any], given: dict[str, Any], prefix: str) -> dict[str, Any]:

@@ -31,7 +31,6 @@ import multiprocessing
 import os
 import re
 import signal
-import tomllib
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager
@@ -41,7 +40,8 @@ from typing import Any
 
 from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.sumo.nets import resolve_net
-from chicken_traffic.sumo.scenario import PEDESTRIAN_POLICIES, VEHICLE_POLICIES, Scenario, default_config, load_scenario
+from chicken_traffic.sumo.scenario import (PEDESTRIAN_POLICIES, VEHICLE_POLICIES, Scenario, default_config, load_scenario,
+                                          read_toml)
 
 SPEC_KEYS = ("scenario", "policies", "pedestrian_policies", "pedestrian_demand", "seeds", "decisions", "values")
 """The top-level keys of a spec file."""
@@ -204,12 +204,7 @@ def make_spec(scenario: Scenario, policies: list[str] | None = None, pedestrian_
 def load_spec(path: str | Path) -> SweepSpec:
     """Read a sweep spec (TOML; see the module docstring of :mod:`chicken_traffic.commands.sweep`)."""
     path = Path(path)
-    if not path.is_file():
-        raise ChickenInputError(f"sweep spec {path} does not exist")
-    try:
-        data = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ChickenInputError(f"sweep spec {path} is not valid TOML: {exc}") from None
+    data = read_toml(path, "sweep spec")
     unknown = [key for key in data if key not in SPEC_KEYS]
     if unknown:
         raise _error(f"unknown key {unknown[0]!r}; allowed: {', '.join(SPEC_KEYS)}")
