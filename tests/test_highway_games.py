@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
+from chicken_traffic import solve
 from chicken_traffic.highway.games import GAME_FEATURES, CrosswalkGames, conflict_distances, game_state, most_urgent
+from chicken_traffic.solver import X, Y
 
 SETTINGS = {"vehicle_u_crash": 100.0, "pedestrian_u_crash": 3.0, "vehicle_fast_speed": 10.0, "pedestrian_fast_speed": 1.4,
             "vehicle_box": 5.0, "pedestrian_box": 0.7, "pass_time": 1.29}
@@ -43,6 +45,24 @@ def test_agents_without_an_interesting_conflict_go_fast():
     # each side draws from its own equilibrium yield probability (binomial, 200 draws: 4 sd)
     for rate, p in ((vehicle_slow, first.vehicle_yield_prob), (pedestrian_slow, first.pedestrian_yield_prob)):
         assert abs(rate - p) < 4 * np.sqrt(p * (1 - p) / 200) + 1e-9
+
+
+def test_an_agent_in_two_games_goes_slow_if_either_draws_slow():
+    """The core's one rule (safety.slowest_per_agent), not the most urgent game's draw alone."""
+    games = CrosswalkGames(seed=0, **SETTINGS)
+    # one pedestrian 7 m (10 boxes) out meets two vehicles, 50 m and 45 m out (10 and 9 boxes): games n = 10 and n = 9
+    vehicle, pedestrian = np.array([[50.0], [45.0]]), np.array([[7.0], [7.0]])
+    plays = 1000
+    outcomes = [games.play(vehicle, pedestrian, ego_index=None) for _ in range(plays)]
+    slow = np.mean([o.pedestrian_multipliers[0] == 0.5 for o in outcomes])
+    p10, p9 = (solve(3.0, size=n + 1).yield_prob[n, n, Y] for n in (10, 9))  # the pedestrian's own game, 3 s
+    either = 1 - (1 - p10) * (1 - p9)  # two independent draws: 0.21; the most urgent (n = 9) alone: 0.13
+    assert abs(slow - either) < 4 * np.sqrt(either * (1 - either) / plays)
+    # each vehicle plays one game: its own draw, at its own yield probability (100 s)
+    for index, n in ((0, 10), (1, 9)):
+        p = solve(100.0, size=n + 1).yield_prob[n, n, X]
+        rate = np.mean([o.vehicle_multipliers[index] == 0.5 for o in outcomes])
+        assert abs(rate - p) < 4 * np.sqrt(p * (1 - p) / plays)
 
 
 def test_the_ego_sees_its_closest_conflict_even_without_a_game():

@@ -4,9 +4,12 @@ Every decision period each (vehicle, pedestrian) pair whose paths still cross ah
 conflict: the vehicle's distance is ``x_pedestrian - x_vehicle`` along its lane, the pedestrian's
 is its distance to that lane's centre line along its walk (centres, in metres). One call of
 ``decide_distances`` on a ``role="vehicle"`` controller draws the vehicles' actions for all pairs,
-one on a ``role="pedestrian"`` controller the pedestrians'. Each agent then plays its *most
-urgent* interesting conflict: the fewest boxes left (the game state ``n``), ties broken by the
-closest arrival times. An agent without an interesting conflict goes FAST.
+one on a ``role="pedestrian"`` controller the pedestrians'. Each agent then moves at the slowest of
+its interesting games' draws (the core's one rule for an agent in several conflicts,
+``safety.slowest_per_agent``): SLOW if any of its games says SLOW. An agent without an interesting
+conflict goes FAST. The ego *observes* one game, its most urgent: the fewest boxes left (the game
+state ``n``), ties broken by the closest arrival times. (Until the core rule, every agent also
+*moved* by its most urgent game only.)
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from chicken_traffic.controller import BatchDecision, Decision, agent_controllers
+from chicken_traffic.safety import slowest_per_agent
 
 GAME_FEATURES = ("conflict", "interesting", "vehicle_boxes", "pedestrian_boxes", "game_boxes", "vehicle_yield_prob", "pedestrian_yield_prob")
 """The game-state vector of the ego's nearest conflict, in this order (see :func:`game_state`)."""
@@ -52,8 +56,11 @@ def most_urgent(owner: np.ndarray, candidates: np.ndarray, keys: tuple[np.ndarra
     return chosen
 
 
-def _multipliers(decisions: BatchDecision, chosen: np.ndarray) -> np.ndarray:
-    return np.where(chosen >= 0, decisions.speed_multiplier[np.maximum(chosen, 0)], 1.0) if len(chosen) else np.ones(0)
+def slowest_multipliers(owner: np.ndarray, decisions: BatchDecision, count: int) -> np.ndarray:
+    """Each of ``count`` agents' speed multiplier: the slowest of the interesting games it owns
+    (``safety.slowest_per_agent``), 1.0 (FAST) where it owns none."""
+    slowest = slowest_per_agent(owner, np.where(decisions.interesting, decisions.speed_multiplier, np.nan))
+    return np.array([slowest.get(agent, 1.0) for agent in range(count)])
 
 
 class CrosswalkGames:
@@ -77,8 +84,7 @@ class CrosswalkGames:
         interesting = by_vehicle.interesting
         urgency = (gap, by_vehicle.game_boxes)
         vehicle_choice = most_urgent(owner_v, interesting, urgency, count_v)
-        pedestrian_choice = most_urgent(owner_p, interesting, urgency, count_p)
-        return Games(_multipliers(by_vehicle, vehicle_choice), _multipliers(by_pedestrian, pedestrian_choice),
+        return Games(slowest_multipliers(owner_v, by_vehicle, count_v), slowest_multipliers(owner_p, by_pedestrian, count_p),
                      self._ego(by_vehicle, by_pedestrian, owner_v, vehicle_choice, gap, ego_index))
 
     @staticmethod
