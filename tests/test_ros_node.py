@@ -101,7 +101,9 @@ def run(tmp_path_factory):
 
 def drive_a_node(record: Path) -> dict:
     domain = next(DOMAINS)
-    process = start_node(domain, record, 9.0, domain_from_env=True)
+    # The scene below is a collision course (both reach (0.6, 0) together, the crossing under the pod's nose):
+    # these tests pin the game's own modulation, so the envelope, which stops it, is off (test_ros_envelope pins it).
+    process = start_node(domain, record, 9.0, "--set", "safety=none", domain_from_env=True)
     peer = Peer(domain)
     seen: dict = {}
     try:
@@ -202,7 +204,7 @@ def test_recording_has_every_topic_and_opens_with_mcap_ros2(run):
         for _, channel, _, decoded in reader.iter_decoded_messages():  # decoded from the embedded schema text alone
             topics.setdefault(channel.topic, decoded)
     assert set(topics) == {"/localization_pose", "/plan", "/yolo/detections_3d", "/cmd_vel", "/cmd_vel_chicken_modulated",
-                           "/chicken_game_info", "/chicken_conflict_marker", "/chicken_game_status"}
+                           "/chicken_game_info", "/chicken_conflict_marker", "/chicken_game_status", "/diagnostics"}
     assert topics["/plan"].poses[5].pose.position.x == pytest.approx(0.5)
     found = Recording()
     list(read_recording(run["record"], found))

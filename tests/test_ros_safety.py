@@ -1,4 +1,7 @@
-"""Safety invariants of the modulator: never faster than nav2, angular untouched, no crash on bad input."""
+"""Safety invariants of the modulator: never faster than nav2, angular untouched but in a stop, no crash on bad input.
+
+The game's own behaviour is pinned with ``safety: none`` where a scene puts the crossing under the pod's nose (the
+envelope would stop it); the envelope's is pinned in ``test_ros_envelope.py``."""
 
 from __future__ import annotations
 
@@ -27,10 +30,11 @@ twists = st.builds(m.Twist, linear=st.builds(m.Vector3, x=any_floats, y=any_floa
 
 
 def assert_not_faster(command: m.Twist, published: m.Twist) -> None:
+    """Never faster than nav2, same signs; angular is nav2's unless the command is a stop (the zero Twist)."""
     for axis in "xyz":
         sent, got = getattr(command.linear, axis), getattr(published.linear, axis)
         assert abs(got) <= abs(sent) and (got == 0 or math.copysign(1, got) == math.copysign(1, sent))
-        assert getattr(published.angular, axis) == getattr(command.angular, axis)
+    assert published == m.Twist() or published.angular == command.angular
 
 
 finite_twists = st.builds(m.Twist, linear=st.builds(m.Vector3, x=finite, y=finite, z=finite),
@@ -43,6 +47,10 @@ def test_modulate_never_faster_and_keeps_angular(command, multiplier):
     assert_not_faster(command, published)
     if command.linear.x < 0:
         assert published == command
+    elif not multiplier > 0:  # NaN, zero or negative: a bad multiplier stops (safety.clean_multiplier), it is never 1.0
+        assert published == m.Twist()
+    else:  # above 1 is clipped to 1
+        assert published.linear.x == pytest.approx(command.linear.x * min(multiplier, 1.0)) and published.angular == command.angular
 
 
 # -- the core fed arbitrary message sequences -------------------------------------------------------
@@ -149,7 +157,8 @@ def test_missing_input_passes_nav2_through(missing, reason):
 
 
 def test_stale_pedestrian_and_pose_pass_through():
-    core = make_core()
+    """The game alone: a stale track is no game (the envelope's view of it: test_ros_envelope)."""
+    core = make_core(safety="none")
     core.on_pose(pose(T0), T0)
     core.on_plan(plan(T0), T0)
     walking_pedestrian(core, T0)
@@ -165,7 +174,7 @@ def test_stale_pedestrian_and_pose_pass_through():
 def test_a_game_modulates_by_the_drawn_action():
     actions = set()
     for seed in range(12):
-        core = make_core(controller={**default_config()["controller"], "seed": seed})
+        core = make_core(safety="none", controller={**default_config()["controller"], "seed": seed})
         core.on_pose(pose(T0), T0)
         core.on_plan(plan(T0), T0)
         walking_pedestrian(core, T0)

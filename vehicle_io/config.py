@@ -16,6 +16,7 @@ from typing import Any
 from chicken_traffic.cli import parse_setting
 from chicken_traffic.controller import ChickenController
 from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.safety import ASSUMPTIONS
 
 
 def default_config() -> dict[str, Any]:
@@ -31,16 +32,28 @@ def default_config() -> dict[str, Any]:
             "game_info": "/chicken_game_info",
             "marker": "/chicken_conflict_marker",
             "status": "/chicken_game_status",
+            "diagnostics": "/diagnostics",
         },
         "pedestrian_source": "detections",  # or "people": people_msgs/People, which carries velocities
         "map_frame": "map",
         "update_period": 0.5,  # s between decisions; a decision holds until the next
-        "pedestrian_timeout": 1.0,  # s; an older track is ignored
+        "pedestrian_timeout": 1.0,  # s; an older track: no game, and the envelope no longer trusts its heading
         "pose_timeout": 1.0,  # s; an older pose means no pose
         "plan_timeout": None,  # s or None: nav2 publishes a plan only when it replans
         "velocity_smoothing": 0.5,  # weight of the newest velocity estimate (1 = no smoothing)
         "track_gate": 1.0,  # m; a detection without an id continues the nearest anonymous track this close
         "pedestrian_classes": [],  # hypothesis class_ids that are pedestrians; empty: every detection
+        "safety": "envelope",  # or "none": the game's command alone (the paper's pure model)
+        "envelope": {  # chicken_traffic.safety on the pod (vehicle_io.envelope); placeholders until measured on the pod
+            "comfort_decel": 0.5,  # m/s^2, the pod's ordinary braking: the envelope's first choice
+            "max_decel": 1.0,  # m/s^2, the most its brakes give: an emergency stop
+            "stop_margin": 0.3,  # m; a braking pod aims to stand this far before the conflict zone
+            "band_margin": 0.3,  # m; widens the band the pod sweeps across a pedestrian's path
+            "reaction": None,  # s from a decision to the wheels; None: update_period
+            "assumption": "walking",  # or "worst-case" (RSS-like); see chicken_traffic.safety
+        },
+        "vehicle": {"length": 1.5, "width": 0.9, "front": 0.75},  # m; front: from the pose to the front bumper
+        "pedestrian_radius": 0.25,  # m
         "controller": {
             "u_crash": 100.0,
             "vehicle_fast_speed": 0.2,
@@ -55,16 +68,24 @@ def default_config() -> dict[str, Any]:
 PEDESTRIAN_SOURCES = ("detections", "people")
 """detections: vision_msgs/Detection3DArray, velocities estimated per track; people: people_msgs/People with velocities."""
 
-_POSITIVE = ("update_period", "pedestrian_timeout", "pose_timeout", "track_gate")
+SAFETY_MODES = ("envelope", "none")
+"""envelope: the safety envelope caps every command (vehicle_io.envelope); none: the game alone."""
+
+_POSITIVE = ("update_period", "pedestrian_timeout", "pose_timeout", "track_gate", "pedestrian_radius",
+             "envelope.comfort_decel", "envelope.max_decel", "vehicle.length", "vehicle.width")
+_NON_NEGATIVE = ("envelope.stop_margin", "envelope.band_margin", "vehicle.front")
 
 
 def validate(config: dict[str, Any]) -> dict[str, Any]:
     """``config`` checked against :func:`default_config`'s keys and ranges; raises ChickenInputError."""
     _check_keys(config, default_config(), "")
     for name in _POSITIVE:
-        _require_positive(name, config[name])
+        _require_number(name, _setting(config, name), positive=True)
+    for name in _NON_NEGATIVE:
+        _require_number(name, _setting(config, name), positive=False)
     if config["plan_timeout"] is not None:
-        _require_positive("plan_timeout", config["plan_timeout"])
+        _require_number("plan_timeout", config["plan_timeout"], positive=True)
+    _validate_envelope(config)
     smoothing = config["velocity_smoothing"]
     if isinstance(smoothing, bool) or not isinstance(smoothing, (int, float)) or not 0 < smoothing <= 1:
         raise ChickenInputError(f"velocity_smoothing must be in (0, 1], got {smoothing!r}")
@@ -84,6 +105,28 @@ def validate(config: dict[str, Any]) -> dict[str, Any]:
     return config
 
 
+def _setting(config: dict[str, Any], dotted: str) -> Any:
+    """The value of a dotted key such as ``envelope.max_decel``."""
+    for part in dotted.split("."):
+        config = config[part]
+    return config
+
+
+def _validate_envelope(config: dict[str, Any]) -> None:
+    """The envelope's choices and the relations between its numbers."""
+    if config["safety"] not in SAFETY_MODES:
+        raise ChickenInputError(f"safety must be one of {', '.join(SAFETY_MODES)}, got {config['safety']!r}")
+    envelope, vehicle = config["envelope"], config["vehicle"]
+    if envelope["assumption"] not in ASSUMPTIONS:
+        raise ChickenInputError(f"envelope.assumption must be one of {', '.join(ASSUMPTIONS)}, got {envelope['assumption']!r}")
+    if envelope["reaction"] is not None:
+        _require_number("envelope.reaction", envelope["reaction"], positive=False)
+    if envelope["max_decel"] < envelope["comfort_decel"]:
+        raise ChickenInputError(f"envelope.max_decel ({envelope['max_decel']}) must be at least envelope.comfort_decel ({envelope['comfort_decel']})")
+    if vehicle["front"] > vehicle["length"]:
+        raise ChickenInputError(f"vehicle.front ({vehicle['front']}) must be within vehicle.length ({vehicle['length']}): the pose is on the pod")
+
+
 def _check_keys(config: Any, defaults: dict[str, Any], prefix: str) -> None:
     if not isinstance(config, dict):
         raise ChickenInputError(f"{prefix.rstrip('.') or 'the configuration'} must be a mapping, got {config!r}")
@@ -95,9 +138,11 @@ def _check_keys(config: Any, defaults: dict[str, Any], prefix: str) -> None:
             _check_keys(config[key], default, f"{prefix}{key}.")
 
 
-def _require_positive(name: str, value: Any) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
-        raise ChickenInputError(f"{name} must be a number > 0 (seconds or metres), got {value!r}")
+def _require_number(name: str, value: Any, positive: bool) -> None:
+    """A finite number, > 0 when ``positive``, else >= 0; ChickenInputError naming ``name`` otherwise."""
+    number = not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
+    if not (number and (value > 0 if positive else value >= 0)):
+        raise ChickenInputError(f"{name} must be a number {'>' if positive else '>='} 0 (seconds, metres or m/s^2), got {value!r}")
 
 
 def merge(base: dict[str, Any], update: dict[str, Any]) -> dict[str, Any]:

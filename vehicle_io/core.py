@@ -4,17 +4,37 @@ Inputs arrive through ``on_pose``, ``on_plan``, ``on_detections`` (or ``on_peopl
 ``on_cmd_vel`` with the node's clock in integer nanoseconds; ``decide(now_ns)`` runs every update period and its result
 holds until the next one. All game logic is :class:`chicken_traffic.ChickenController`'s.
 
+Several pedestrians: every one's game is played (``decide_batch``) and the pod takes the slowest
+of their multipliers (:func:`chicken_traffic.safety.slowest_per_agent`, the rule of every adapter);
+the record describes the binding game (the slowest, the most urgent of equals).
+
+Under ``safety: envelope`` (the default) every decision also runs the safety envelope
+(:mod:`vehicle_io.envelope`), which caps the pod's speed until the next decision.
+
 Safety invariants:
 
-- ``on_cmd_vel`` returns nav2's command scaled by the held decision's multiplier (1.0 or the
-  controller's ``slow_multiplier`` in (0, 1]) through :func:`vehicle_io.modulation.modulate`:
-  never faster than nav2's command, angular unchanged, reversing unchanged;
+- ``on_cmd_vel`` returns nav2's command through :func:`vehicle_io.modulation.modulate`, scaled by
+  the held decision's multiplier (1.0 or the controller's ``slow_multiplier``; 1.0 while the
+  envelope's pod ``clears``, committed to a crossing: it does not slow onto it) and held to the
+  envelope's cap: never faster than nav2's command, a stop is the zero Twist, else angular
+  unchanged, reversing unchanged;
+- the cap holds from one decision to the next, so a command arriving between decisions is capped
+  by the latest; in ``brake``, ``emergency`` or an envelope error, every decision also publishes
+  the capped command itself (``held``: nav2's latest capped if one arrived since the previous
+  decision, else the zero Twist: a silent nav2 is never replayed), so the stop holds while it is
+  needed even when nav2 falls silent;
+- stale perception fails safe: a track not seen for ``pedestrian_timeout`` is FAST for the game
+  (``pedestrian-timeout``) but never gone for the envelope, which counts it as possibly anywhere
+  its FAST speed could have taken it; tracks are forgotten only while perception reports without
+  them (after ``10 * pedestrian_timeout``), never because it fell silent; no pedestrian ever seen
+  (or all forgotten): no cap;
 - no pose, a pose older than ``pose_timeout``, no plan, no pedestrian, or pedestrian tracks
-  older than ``pedestrian_timeout``: FAST (nav2's command unchanged), and ``reason`` says why;
+  older than ``pedestrian_timeout``: FAST for the game, and ``reason`` says why; without a pose
+  or a plan the envelope is ``inactive`` (no cap: it cannot place the pod);
 - a malformed message (NaN or infinite values, a path of fewer than two distinct points, a frame
   other than ``map_frame``) is dropped with one log line and counted; it never raises;
 - an exception inside the decision code never escapes ``decide``: it is logged, counted in
-  ``errors``, and that period is SLOW.
+  ``errors``, and that period is SLOW; one inside the envelope's code makes that period a stop.
 """
 
 from __future__ import annotations
@@ -23,15 +43,17 @@ import logging
 import math
 import secrets
 from collections import Counter
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 import numpy as np
 
-from chicken_traffic.controller import FAST, SLOW, ChickenController
+from chicken_traffic.controller import FAST, SLOW, BatchDecision, ChickenController
+from chicken_traffic.safety import FREE, slowest_per_agent
+from vehicle_io.envelope import FAILED, INACTIVE, OFF, STOPPING, EnvelopeStatus, PodEnvelope
 from vehicle_io.messages import Detection3D, Detection3DArray, Path, People, PoseWithCovarianceStamped, Twist, stamp_ns
-from vehicle_io.modulation import is_finite_twist, modulate
-from vehicle_io.tracking import PedestrianTracker
+from vehicle_io.modulation import forward_speed, is_finite_twist, modulate
+from vehicle_io.tracking import PedestrianTracker, Track
 
 log = logging.getLogger("vehicle_io")
 
@@ -70,6 +92,8 @@ class DecisionRecord:
     pedestrian_velocity: tuple[float, float] | None = None
     errors: int = 0
     dropped: int = 0
+    envelope: EnvelopeStatus | None = None
+    """The safety envelope's verdict (None only before it ran)."""
 
     def to_dict(self) -> dict[str, Any]:
         record = asdict(self)
@@ -97,9 +121,18 @@ class ModulatorCore:
         self.tracker = PedestrianTracker(config["velocity_smoothing"], config["track_gate"], int(10 * config["pedestrian_timeout"] * SECOND))
         self.pose: _Stamped | None = None
         self.plan: _Stamped | None = None
+        self.envelope = PodEnvelope.from_config(config, self.controller.config) if config["safety"] == "envelope" else None
         self.errors = 0
         self.dropped: Counter[str] = Counter()
         self.current = DecisionRecord(0, FAST, 1.0, STARTING, False)
+        self.nav2: Twist | None = None
+        """nav2's latest finite command."""
+        self._nav2_since_decision = False
+        self.commanded_speed = 0.0
+        """The pod's speed as far as the node knows (m/s): its last published forward speed; the
+        driver moves only on this node's output, so 0 before the first."""
+        self.held: Twist | None = None
+        """The command the latest decision publishes itself (a brake or a stop), else None."""
 
     @property
     def seed(self) -> int:
@@ -151,6 +184,7 @@ class ModulatorCore:
         if not self._frame_ok("detections", message.header.frame_id):
             return False
         array_stamp = stamp_ns(message.header.stamp)
+        dropped = self.dropped["detections"]
         by_stamp: dict[int, list[tuple[str, float, float]]] = {}
         for detection in message.detections:
             observation = self._observation(detection)
@@ -159,6 +193,8 @@ class ModulatorCore:
                 by_stamp.setdefault(own_stamp, []).append(observation)
         for measured_ns, observations in by_stamp.items():
             self.tracker.update(observations, measured_ns, now_ns)
+        if self.dropped["detections"] == dropped:  # a clean report: who is missing from it may be gone
+            self.tracker.forget(now_ns)
         return bool(by_stamp) or not message.detections
 
     def on_people(self, message: People, now_ns: int) -> bool:
@@ -175,6 +211,8 @@ class ModulatorCore:
             velocities.append((person.velocity.x, person.velocity.y))
         if observations:
             self.tracker.update(observations, stamp_ns(message.header.stamp) or now_ns, now_ns, velocities)
+        if len(observations) == len(message.people):  # a clean report: who is missing from it may be gone
+            self.tracker.forget(now_ns)
         return bool(observations) or not message.people
 
     def _observation(self, detection: Detection3D) -> tuple[str, float, float] | None:
@@ -191,52 +229,82 @@ class ModulatorCore:
         return detection.id, position.x, position.y
 
     def on_cmd_vel(self, command: Twist) -> Twist | None:
-        """nav2's command modulated by the current decision; None (dropped) when it is not finite."""
+        """nav2's command modulated by the current decision and capped by the envelope; None (dropped) when it is not finite."""
         if not is_finite_twist(command):
             self._drop("cmd_vel", "NaN or infinite values")
             return None
-        return modulate(command, self.current.speed_multiplier)
+        self.nav2, self._nav2_since_decision = command, True
+        return self._command(command)
+
+    def _command(self, command: Twist) -> Twist:
+        """``command`` under the held decision, remembered as the pod's commanded speed."""
+        envelope = self.current.envelope
+        multiplier = 1.0 if envelope is not None and envelope.clears else self.current.speed_multiplier
+        cap = math.inf if envelope is None or envelope.cap_mps is None else envelope.cap_mps
+        output = modulate(command, multiplier, cap)
+        self.commanded_speed = forward_speed(output)
+        return output
 
     def decide(self, now_ns: int) -> DecisionRecord:
-        """The decision for the next period; never raises (see the invariants)."""
+        """The decision for the next period and, on a brake or a stop, the command it publishes
+        (``held``); never raises (see the invariants)."""
         try:
             record = self._decide(now_ns)
         except Exception as exc:  # noqa: BLE001 -- the node must outlive any bug in the decision code
             self.errors += 1
             log.error("decision failed, SLOW for this period: %s: %s", type(exc).__name__, exc)
             slow = self.controller.config.slow_multiplier
-            record = DecisionRecord(now_ns, SLOW, slow, ERROR, False, errors=self.errors, dropped=self.dropped.total())
-        self.current = record
-        return record
+            record = DecisionRecord(now_ns, SLOW, slow, ERROR, False)
+        envelope = self._guarded_envelope(now_ns, record.speed_multiplier)
+        self.current = replace(record, envelope=envelope, errors=self.errors, dropped=self.dropped.total())
+        self.held = self._held() if envelope.state in STOPPING else None
+        self._nav2_since_decision = False
+        return self.current
+
+    def _held(self) -> Twist | None:
+        """What a brake or a stop publishes: nav2's latest command capped, if it came since the previous
+        decision, else the zero Twist; None while nav2 reverses (that passes unchanged, as nav2 sends it)."""
+        if not self._nav2_since_decision:
+            return self._command(Twist())
+        return None if self.nav2.linear.x < 0 else self._command(self.nav2)
 
     def _no_game(self, now_ns: int, reason: str, **known: Any) -> DecisionRecord:
-        return DecisionRecord(now_ns, FAST, 1.0, reason, False, errors=self.errors, dropped=self.dropped.total(), **known)
+        return DecisionRecord(now_ns, FAST, 1.0, reason, False, **known)
 
-    def _decide(self, now_ns: int) -> DecisionRecord:
+    def _scene(self, now_ns: int) -> tuple[str | None, dict[str, Any]]:
+        """Why the pod cannot be placed on its plan now (None: it can), and what is known of it."""
         cfg = self.config
         if self.pose is None:
-            return self._no_game(now_ns, NO_POSE)
+            return NO_POSE, {}
+        if now_ns - self.pose.seen_ns > cfg["pose_timeout"] * SECOND:
+            return POSE_TIMEOUT, {}
         vehicle_xy, vehicle_yaw = self.pose.value
         known = {"vehicle_xy": vehicle_xy, "vehicle_yaw": vehicle_yaw}
-        if now_ns - self.pose.seen_ns > cfg["pose_timeout"] * SECOND:
-            return self._no_game(now_ns, POSE_TIMEOUT)
         if self.plan is None:
-            return self._no_game(now_ns, NO_PLAN, **known)
+            return NO_PLAN, known
         if cfg["plan_timeout"] is not None and now_ns - self.plan.seen_ns > cfg["plan_timeout"] * SECOND:
-            return self._no_game(now_ns, PLAN_TIMEOUT, **known)
-        tracks = self.tracker.fresh(now_ns, int(cfg["pedestrian_timeout"] * SECOND))
+            return PLAN_TIMEOUT, known
+        return None, known
+
+    def _decide(self, now_ns: int) -> DecisionRecord:
+        reason, known = self._scene(now_ns)
+        if reason is not None:
+            return self._no_game(now_ns, reason, **known)
+        tracks = self.tracker.fresh(now_ns, int(self.config["pedestrian_timeout"] * SECOND))
         if not tracks:
             return self._no_game(now_ns, PEDESTRIAN_TIMEOUT if self.tracker.tracks else NO_PEDESTRIAN, **known)
+        return self._play(now_ns, known, tracks)
 
+    def _play(self, now_ns: int, known: dict[str, Any], tracks: dict[str, Track]) -> DecisionRecord:
+        """Every pedestrian's game; the pod takes the slowest multiplier, the record the binding game."""
         keys = list(tracks)
         pedestrians = [(tracks[k].position, tracks[k].velocity or (0.0, 0.0)) for k in keys]
-        if len(keys) == 1:
-            decision = self.controller.decide(vehicle_xy, self.plan.value, *pedestrians[0])
-            chosen: int | None = 0
-        else:
-            decision = self.controller.decide_many(vehicle_xy, self.plan.value, pedestrians)
-            chosen = decision.pedestrian_index
-        track = {} if chosen is None else {"pedestrian_track": keys[chosen], "pedestrian_xy": pedestrians[chosen][0], "pedestrian_velocity": pedestrians[chosen][1]}
+        positions, velocities = zip(*pedestrians)
+        batch = self.controller.decide_batch(known["vehicle_xy"], self.plan.value, positions, velocities)
+        multiplier = slowest_per_agent(np.zeros(len(keys), dtype=int), np.where(batch.interesting, batch.speed_multiplier, np.nan)).get(0, 1.0)
+        chosen = _binding_game(batch, multiplier)
+        decision = batch[chosen]
+        track = {"pedestrian_track": keys[chosen], "pedestrian_xy": pedestrians[chosen][0], "pedestrian_velocity": pedestrians[chosen][1]}
         return DecisionRecord(
             stamp_ns=now_ns,
             action=decision.action,
@@ -249,8 +317,43 @@ class ModulatorCore:
             vehicle_yield_prob=decision.vehicle_yield_prob,
             pedestrian_yield_prob=decision.pedestrian_yield_prob,
             conflict_point=decision.conflict_point,
-            errors=self.errors,
-            dropped=self.dropped.total(),
             **known,
             **track,
         )
+
+    def _guarded_envelope(self, now_ns: int, multiplier: float) -> EnvelopeStatus:
+        """The envelope's verdict; an exception in its code is a stop for this period, logged and counted."""
+        if self.envelope is None:
+            return EnvelopeStatus(OFF, message="off (safety: none): the game's command alone")
+        try:
+            return self._envelope(now_ns, multiplier)
+        except Exception as exc:  # noqa: BLE001 -- a bug in the envelope must stop the pod, not the node
+            self.errors += 1
+            log.error("safety envelope failed, stopping for this period: %s: %s", type(exc).__name__, exc)
+            return EnvelopeStatus(FAILED, cap_mps=0.0, message=f"error: {type(exc).__name__}: {exc}")
+
+    def _envelope(self, now_ns: int, multiplier: float) -> EnvelopeStatus:
+        """The envelope over every track, stale ones included, at the game's command."""
+        reason, known = self._scene(now_ns)
+        if reason is not None:
+            return EnvelopeStatus(INACTIVE, message=f"inactive: {reason}")
+        if not self.tracker.tracks:
+            return EnvelopeStatus(FREE, message="no pedestrian tracked")
+        pairs = self.envelope.pairs(known["vehicle_xy"], self.plan.value, self.tracker.tracks, now_ns)
+        if not len(pairs):
+            return EnvelopeStatus(FREE, message="no pedestrian's path meets the plan")
+        # the fastest the pod may be asked for before the next decision: its FAST speed, or nav2's if faster
+        desired = max(self.controller.config.vehicle_fast_speed, 0.0 if self.nav2 is None else forward_speed(self.nav2))
+        return self.envelope.decide(pairs, desired * multiplier, desired, self.commanded_speed)
+
+
+def _binding_game(batch: BatchDecision, multiplier: float) -> int:
+    """The pair a decision reports: the most urgent (earliest vehicle arrival) of the games drawn at the
+    pod's ``multiplier``; with no game the most urgent conflict; else the first pedestrian."""
+    candidates = batch.interesting & (batch.speed_multiplier == multiplier)
+    if not candidates.any():
+        candidates = np.isfinite(batch.vehicle_time)
+    if not candidates.any():
+        return 0
+    urgency = np.where(candidates, batch.vehicle_time, np.inf)
+    return int(np.argmin(urgency))

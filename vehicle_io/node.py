@@ -3,12 +3,14 @@
 One class for both transports (:mod:`vehicle_io.transport_cyclone`, the default, and
 :mod:`vehicle_io.transport_rclpy` inside a sourced ROS 2). It wires the topics of the
 configuration to :class:`vehicle_io.core.ModulatorCore`, decides every ``update_period``,
-publishes the pod's GameInfo, a conflict-point Marker and a JSON status, and records every input
-and output when given a recorder.
+publishes the pod's GameInfo, a conflict-point Marker, a JSON status and the safety envelope's
+``/diagnostics``, and records every input and output when given a recorder. A decision that brakes
+or stops publishes the capped command itself first (the core's ``held``), before anything else.
 
 Safety invariants (the core's, see :mod:`vehicle_io.core`): the published linear speed is never
-larger in magnitude than nav2's command, angular is untouched, reversing passes through; no
-callback ever lets an exception escape into the transport's loop: a failure is logged and counted.
+larger in magnitude than nav2's command and never above the envelope's cap, a stop is the zero
+Twist, else angular is untouched, reversing passes through; no callback ever lets an exception
+escape into the transport's loop: a failure is logged and counted.
 """
 
 from __future__ import annotations
@@ -18,8 +20,8 @@ from collections.abc import Callable
 from typing import Any, Protocol
 
 from vehicle_io.core import DecisionRecord, ModulatorCore
-from vehicle_io.messages import Detection3DArray, GameInfo, Marker, Path, People, PoseWithCovarianceStamped, String, Twist
-from vehicle_io.outputs import conflict_marker, game_info, status
+from vehicle_io.messages import Detection3DArray, DiagnosticArray, GameInfo, Marker, Path, People, PoseWithCovarianceStamped, String, Twist
+from vehicle_io.outputs import conflict_marker, diagnostics, game_info, status
 from vehicle_io.recording import McapRecorder
 
 log = logging.getLogger("vehicle_io")
@@ -38,7 +40,7 @@ class Transport(Protocol):
     def close(self) -> None: ...
 
 
-OUTPUTS = {"cmd_vel_out": Twist, "game_info": GameInfo, "marker": Marker, "status": String}
+OUTPUTS = {"cmd_vel_out": Twist, "game_info": GameInfo, "marker": Marker, "status": String, "diagnostics": DiagnosticArray}
 """Published topics (keys of the configuration's ``topics``) and their message types."""
 
 
@@ -93,14 +95,18 @@ class ChickenSpeedModulator:
             self._publish("cmd_vel_out", modulated, self.transport.now_ns())
 
     def on_tick(self, now_ns: int) -> DecisionRecord:
-        """Decide for the next period and publish GameInfo, the Marker and the status."""
+        """Decide for the next period; publish a brake's or a stop's command, then GameInfo, the Marker,
+        the status and the diagnostics."""
         record = self.core.decide(now_ns)
         frame = self.config["map_frame"]
         lifetime = int(2 * self.config["update_period"] * 1e9)
-        outputs: dict[str, Callable[[], Any]] = {
+        held = self.core.held
+        outputs: dict[str, Callable[[], Any]] = {  # a brake's or stop's command first: it is the one that matters
+            **({"cmd_vel_out": lambda: held} if held is not None else {}),
             "game_info": lambda: game_info(record, frame),
             "marker": lambda: conflict_marker(record, frame, lifetime),
             "status": lambda: status(record),
+            "diagnostics": lambda: diagnostics(record),
         }
         for key, build in outputs.items():  # each on its own: one failing output does not hide the others
             self._guarded(f"publish {key}", lambda: self._publish(key, build(), now_ns))

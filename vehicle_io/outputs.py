@@ -1,20 +1,26 @@
-"""A decision as the node's output messages: the pod's GameInfo, a conflict-point Marker, a JSON status.
+"""A decision as the node's output messages: the pod's GameInfo, a conflict-point Marker, a JSON status, diagnostics.
 
 GameInfo carries exactly the pod's fields. Where a field has no value (no conflict, so no boxes;
 no game, so no probabilities) it is ``-1`` for the box counts and NaN for the probabilities;
-``yielding`` is True whenever the period is SLOW (a drawn yield, or an error). Why no game was
-played and the error and drop counts, which GameInfo has no field for, go on the status topic as
-``std_msgs/String`` holding the :class:`~vehicle_io.core.DecisionRecord` as JSON.
+``yielding`` is True whenever the period is SLOW (a drawn yield, or an error): the game's, not the
+envelope's. Why no game was played, the error and drop counts and the envelope's verdict, which
+GameInfo has no field for, go on the status topic as ``std_msgs/String`` holding the
+:class:`~vehicle_io.core.DecisionRecord` as JSON. The envelope's verdict also goes out as ROS's
+standard ``diagnostic_msgs/DiagnosticArray`` (one status, level by state: :data:`LEVELS`).
 """
 
 from __future__ import annotations
 
 import json
 import math
+from dataclasses import asdict
 
 from chicken_traffic.controller import SLOW
+from chicken_traffic.safety import BRAKE, COMMITTED, EMERGENCY, FREE, KEEP_OPTION
 from vehicle_io.core import DecisionRecord
-from vehicle_io.messages import ColorRGBA, Duration, GameInfo, Header, Marker, Point, Pose, Quaternion, String, Vector3, stamp
+from vehicle_io.envelope import FAILED, INACTIVE, OFF
+from vehicle_io.messages import (ColorRGBA, DiagnosticArray, DiagnosticStatus, Duration, GameInfo, Header, KeyValue, Marker, Point,
+                                 Pose, Quaternion, String, Vector3, stamp)
 
 
 def _planar_pose(xy: tuple[float, float] | None, yaw: float | None) -> Pose:
@@ -72,3 +78,33 @@ def conflict_marker(record: DecisionRecord, frame_id: str, lifetime_ns: int) -> 
 def status(record: DecisionRecord) -> String:
     """The whole decision, why-no-game and error counts included, as JSON in a ``std_msgs/String``."""
     return String(json.dumps(record.to_dict()))
+
+
+LEVELS = {
+    FREE: DiagnosticStatus.OK, KEEP_OPTION: DiagnosticStatus.OK,
+    BRAKE: DiagnosticStatus.WARN, COMMITTED: DiagnosticStatus.WARN, OFF: DiagnosticStatus.WARN,  # off: no safety net
+    EMERGENCY: DiagnosticStatus.ERROR, FAILED: DiagnosticStatus.ERROR,
+    INACTIVE: DiagnosticStatus.STALE,  # no pose or plan: the envelope cannot judge
+}
+"""Diagnostic level of each envelope state."""
+DIAGNOSTIC_NAME = "chicken_speed_modulator: safety envelope"
+HARDWARE_ID = "chicken_speed_modulator"
+
+
+def _text(value: object) -> str:
+    """A key-value's text: numbers to the millimetre, booleans in lower case, "none" for no value."""
+    if value is None:
+        return "none"
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, float):
+        return f"{value:.3f}"
+    return str(value)
+
+
+def diagnostics(record: DecisionRecord) -> DiagnosticArray:
+    """The envelope's verdict of ``record`` as one DiagnosticStatus: its message, and every field as a key-value."""
+    verdict = record.envelope
+    values = [KeyValue(key, _text(value)) for key, value in asdict(verdict).items() if key != "message"]
+    status = DiagnosticStatus(level=LEVELS[verdict.state], name=DIAGNOSTIC_NAME, message=verdict.message, hardware_id=HARDWARE_ID, values=values)
+    return DiagnosticArray(header=Header(stamp(record.stamp_ns), ""), status=[status])

@@ -17,11 +17,11 @@ from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
 from vehicle_io.config import default_config
-from vehicle_io.messages import Detection3DArray, GameInfo, Marker, Path, People, PoseWithCovarianceStamped, String, Twist
+from vehicle_io.messages import Detection3DArray, DiagnosticArray, GameInfo, Marker, Path, People, PoseWithCovarianceStamped, String, Twist
 from vehicle_io.transport_cyclone import ROS_DEFAULT_QOS
 
 PEER_WRITES = {"pose": PoseWithCovarianceStamped, "plan": Path, "detections": Detection3DArray, "people": People, "cmd_vel": Twist}
-PEER_READS = {"cmd_vel_out": Twist, "game_info": GameInfo, "marker": Marker, "status": String}
+PEER_READS = {"cmd_vel_out": Twist, "game_info": GameInfo, "marker": Marker, "status": String, "diagnostics": DiagnosticArray}
 
 
 class Peer:

@@ -10,16 +10,30 @@ topics:
   cmd_vel_out: /cmd_vel_chicken_modulated   # remap the motor driver's input here
   game_info: /chicken_game_info         # pod2_msgs/GameInfo
   marker: /chicken_conflict_marker      # visualization_msgs/Marker at the conflict point
-  status: /chicken_game_status          # std_msgs/String, JSON: why no game, error and drop counts
+  status: /chicken_game_status          # std_msgs/String, JSON: why no game, error and drop counts, the envelope
+  diagnostics: /diagnostics             # diagnostic_msgs/DiagnosticArray: the envelope's state (OK/WARN/ERROR/STALE)
 pedestrian_source: detections   # or people: take positions and velocities from people_msgs/People
 map_frame: map
 update_period: 0.5        # s between decisions; each holds until the next
-pedestrian_timeout: 1.0   # s; an older track counts as no pedestrian
+pedestrian_timeout: 1.0   # s; an older track: no game (FAST); the envelope keeps it, grown by FAST x its age
 pose_timeout: 1.0         # s; an older pose counts as no pose
 plan_timeout: null        # s, or null: nav2 publishes a plan only when it replans
 velocity_smoothing: 0.5   # weight of the newest velocity estimate per track (1 = raw)
 track_gate: 1.0           # m; a detection without an id continues the nearest anonymous track this close
 pedestrian_classes: []    # e.g. ["person"]; empty: every detection is a pedestrian
+safety: envelope          # envelope: the safety envelope caps every command; none: the game alone (the paper's pure model)
+envelope:                 # chicken_traffic.safety on the pod; the numbers are placeholders until measured on the pod
+  comfort_decel: 0.5      # m/s^2, the pod's ordinary braking: the envelope brakes so when that still stops it in time
+  max_decel: 1.0          # m/s^2, the most its brakes give (an emergency stop); at least comfort_decel
+  stop_margin: 0.3        # m; a braking pod aims to stand this far before the conflict zone
+  band_margin: 0.3        # m; widens the band the pod sweeps across a pedestrian's path (personal space)
+  reaction: null          # s from a decision to the wheels (add the detector's latency); null: update_period
+  assumption: walking     # walking: nobody moves toward the pod's path faster than FAST; worst-case: RSS-like
+vehicle:                  # the pod's body, m
+  length: 1.5
+  width: 0.9
+  front: 0.75             # from the pose (/localization_pose's point) to the front bumper along the pod
+pedestrian_radius: 0.25   # m, a person's body around the detected centre
 controller:               # chicken_traffic.ChickenController settings
   u_crash: 100.0          # the pod's crash penalty (s)
   vehicle_fast_speed: 0.2 # m/s, the pod's limit

@@ -4,8 +4,10 @@ The recorded inputs (pose, plan, detections, cmd_vel) are fed to a fresh
 :class:`vehicle_io.core.ModulatorCore` with the recorded settings, in the order the node took
 them and with the node's clock as it was; each recorded status message (one per decision) makes
 the replay decide at the same instant. With the recorded seed every decision and every modulated
-command is identical; with another seed the geometry, boxes and probabilities still agree and
-only the drawn actions differ.
+command (those a brake or a stop publishes at a decision included) is identical; with another seed
+the geometry, boxes and probabilities still agree and only the drawn actions differ. A recording
+made before the safety envelope existed (its settings have no ``safety``) replays with
+``safety: none``, the fields it never recorded left out of the comparison.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from chicken_traffic.errors import ChickenInputError
+from vehicle_io.config import default_config, merge
 from vehicle_io.core import ModulatorCore
 from vehicle_io.recording import CONFIG_METADATA, Recording, message_count, read_recording
 
@@ -87,7 +90,7 @@ def replay(path: str | Path, seed: int | None = None, progress: bool = False) ->
             if core is None:
                 if found.config is None:
                     raise ChickenInputError(f"{path} has no '{CONFIG_METADATA}' metadata: not a chicken-traffic ros-bridge recording")
-                config = json.loads(json.dumps(found.config))
+                config = _settings(found.config)
                 recorded_seed = config["controller"]["seed"]
                 config["controller"]["seed"] = recorded_seed if seed is None else seed
                 core = ModulatorCore(config)
@@ -106,6 +109,10 @@ def replay(path: str | Path, seed: int | None = None, progress: bool = False) ->
                 last_output = None
             elif key == "status":
                 _compare(report, json.loads(message.decode().data), core)
+                if core.held is not None or last_output is not None:  # a decision's own command precedes its status
+                    report.commands += 1
+                    report.identical_commands += core.held == last_output
+                last_output = None
     except (KeyError, TypeError, ValueError) as exc:
         raise ChickenInputError(f"{path} is not a readable chicken-traffic recording: {type(exc).__name__}: {exc}") from None
     finally:
@@ -118,9 +125,15 @@ def replay(path: str | Path, seed: int | None = None, progress: bool = False) ->
     return report
 
 
+def _settings(recorded: dict[str, Any]) -> dict[str, Any]:
+    """The recorded settings over the defaults; a recording from before the envelope ran without one."""
+    before_envelope = {} if "safety" in recorded else {"safety": "none"}
+    return merge(merge(default_config(), before_envelope), recorded)
+
+
 def _compare(report: ReplayReport, recorded: dict[str, Any], core: ModulatorCore) -> None:
     replayed = _normalised(core.decide(recorded["stamp_ns"]).to_dict())
-    differing = {k: (recorded.get(k), v) for k, v in replayed.items() if recorded.get(k) != v}
+    differing = {k: (recorded[k], v) for k, v in replayed.items() if k in recorded and recorded[k] != v}
     report.decisions += 1
     report.identical += not differing
     report.same_action += recorded["action"] == replayed["action"]

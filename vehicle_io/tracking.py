@@ -51,7 +51,7 @@ class PedestrianTracker:
                 self._observe(key, (x, y), stamp_ns, seen_ns)
             else:
                 self.tracks[key] = Track((x, y), velocities[index], stamp_ns, seen_ns)
-        self._forget(seen_ns)
+        self.forget(seen_ns)
 
     def fresh(self, now_ns: int, timeout_ns: int) -> dict[str, Track]:
         """Tracks whose latest detection arrived at most ``timeout_ns`` before ``now_ns``."""
@@ -85,6 +85,7 @@ class PedestrianTracker:
         self._anonymous_count += 1
         return f"{ANONYMOUS}{self._anonymous_count}"
 
-    def _forget(self, now_ns: int) -> None:
-        """Drop tracks unseen for ``forget_after_ns``: the table stays small over long runs."""
+    def forget(self, now_ns: int) -> None:
+        """Drop tracks unseen for ``forget_after_ns``: the table stays small over long runs. Called only when
+        perception reports (a track is never forgotten because perception fell silent)."""
         self.tracks = {key: t for key, t in self.tracks.items() if now_ns - t.seen_ns <= self.forget_after_ns}
