@@ -374,6 +374,46 @@ def test_reaction_defaults_to_the_update_period():
     assert make_core(envelope={**load_config()["envelope"], "reaction": 0.8}).envelope.kinematics["reaction_s"] == 0.8
 
 
+# -- replay ----------------------------------------------------------------------------------------------------
+
+def test_a_recording_from_before_the_envelope_replays_without_it(tmp_path):
+    """Settings without ``safety`` and statuses without ``envelope``, as the node wrote them before: replayed with
+    ``safety: none``, identical (with the envelope this collision course would be stopped: other commands)."""
+    from vehicle_io.config import default_config, merge
+    from vehicle_io.core import ModulatorCore
+    from vehicle_io.recording import McapRecorder
+    from vehicle_io.replay import replay
+
+    old = default_config()
+    old["controller"]["seed"] = 3
+    for key in ("safety", "envelope", "vehicle", "pedestrian_radius"):
+        del old[key]
+    del old["topics"]["diagnostics"]
+    node = ModulatorCore(merge(old, {"safety": "none", "envelope": default_config()["envelope"], "vehicle": default_config()["vehicle"],
+                                     "pedestrian_radius": 0.25}))
+    recorder = McapRecorder(tmp_path / "old.mcap", old)
+    topics = old["topics"]
+
+    def take(key: str, message, now: int) -> None:
+        recorder.write(topics[key], message, now)
+        getattr(node, f"on_{key}")(message, now)
+
+    for step in range(6):
+        now = T0 + step * SECOND // 2
+        take("pose", pose(now, x=0.02 * step), now)
+        take("plan", plan(now), now)
+        take("detections", detection(now - SECOND // 10, 0.4, -0.84), now - SECOND // 10)  # a collision course, a game
+        take("detections", detection(now, 0.4, -0.80), now)
+        status = node.decide(now).to_dict()
+        del status["envelope"]
+        recorder.write(topics["status"], m.String(json.dumps(status)), now)
+        recorder.write(topics["cmd_vel_out"], node.on_cmd_vel(FORWARD), now)
+        recorder.write(topics["cmd_vel"], FORWARD, now)
+    recorder.close(complete=True)
+    report = replay(tmp_path / "old.mcap")
+    assert (report.decisions, report.identical, report.commands, report.identical_commands) == (6, 6, 6, 6), report.mismatches
+
+
 # -- the node on loopback DDS ------------------------------------------------------------------------------------
 
 def test_the_node_stops_for_a_pedestrian_who_steps_out_late(tmp_path, monkeypatch):

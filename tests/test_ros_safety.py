@@ -17,8 +17,8 @@ pytest.importorskip("cyclonedds")
 from vehicle_io import messages as m  # noqa: E402
 from vehicle_io.config import default_config  # noqa: E402
 from vehicle_io.core import ModulatorCore  # noqa: E402
-from vehicle_io.modulation import modulate  # noqa: E402
-from vehicle_io.outputs import conflict_marker, game_info  # noqa: E402
+from vehicle_io.modulation import forward_speed, modulate  # noqa: E402
+from vehicle_io.outputs import conflict_marker, diagnostics, game_info, status  # noqa: E402
 
 SECOND = 1_000_000_000
 T0 = 1_700_000_000 * SECOND
@@ -88,10 +88,11 @@ def events(draw):
 
 @given(sequence=st.lists(events(), max_size=40), seed=st.integers(0, 2**31 - 1))
 def test_core_never_raises_and_never_speeds_up(sequence, seed):
+    """Arbitrary messages, the envelope on: nothing raises, every output is within nav2's command and the cap."""
     config = default_config()
     config["controller"]["seed"] = seed
     core = ModulatorCore(config)
-    now = T0
+    now, last_nav2 = T0, m.Twist()
     for kind, dt, frame, message in sequence:
         now += dt
         if kind == "cmd_vel":
@@ -99,12 +100,20 @@ def test_core_never_raises_and_never_speeds_up(sequence, seed):
             finite_command = all(math.isfinite(v) for v in (*vars(message.linear).values(), *vars(message.angular).values()))
             assert (published is None) == (not finite_command)
             if published is not None:
+                last_nav2 = message
                 assert_not_faster(message, published)
+                verdict = core.current.envelope  # None before the first decision: nothing known, no cap
+                cap = None if verdict is None else verdict.cap_mps
+                assert cap is None or message.linear.x < 0 or forward_speed(published) <= cap * (1 + 1e-12)
         elif kind == "tick":
             record = core.decide(now)
             assert record.speed_multiplier in (1.0, 0.5)
             game_info(record, "map").serialize()  # every decision is publishable
             conflict_marker(record, "map", SECOND).serialize()
+            diagnostics(record).serialize()
+            status(record)
+            if core.held is not None:  # a brake's own command: nav2's latest capped, or zero
+                assert_not_faster(last_nav2, core.held)
         else:
             message.header = header(now, frame)
             getattr(core, f"on_{kind}")(message, now)
