@@ -6,6 +6,8 @@ nothing else), so the ratio is what the node's decision state, modulation and re
 Latency is end to end as the motor driver sees it: the client's publish to its receipt of the
 output, two DDS deliveries on loopback. "in node" is the node's own take-to-publish time, from
 its recording. Jitter: |interval between decisions - update period| from the decisions' stamps.
+"decide()" is one decision's own time in process (the game and the safety envelope, no DDS), with
+one and with ten pedestrians.
 
 Run: ``.venv/bin/python benchmarks/bench_ros.py [--seconds 20] [--rate 50]``. Processes talk on
 domain 199 (``--domain-id``) with a loopback-only Cyclone configuration; each ends by itself.
@@ -40,6 +42,37 @@ def serve_relay(domain: int, seconds: float) -> None:
     transport.close()
 
 
+def pedestrian_at(t: float, x: float = 4.0) -> m.Pose:
+    """The scene's pedestrian at ``t`` s: crossing the plan at ``x`` at 0.4 m/s, 8 m away at the start."""
+    return m.Pose(m.Point(x, -8.0 + 0.4 * t, 0.9))
+
+
+def decision_times(pedestrians: int, count: int = 1000) -> list[int]:
+    """``ModulatorCore.decide`` timed in process on the scene with ``pedestrians`` crossing (ns per call)."""
+    from vehicle_io.config import default_config
+    from vehicle_io.core import ModulatorCore
+
+    config = default_config()
+    config["controller"]["seed"] = 0
+    core = ModulatorCore(config)
+    start = time.time_ns()
+    header = m.Header(m.stamp(start), "map")
+    core.on_plan(m.Path(header, [m.PoseStamped(header, m.Pose(m.Point(0.1 * i, 0.0, 0.0))) for i in range(100)]), start)
+    times = []
+    for step in range(count):
+        now = start + step * 100_000_000
+        t = (step * 0.1) % 8.0
+        header = m.Header(m.stamp(now), "map")
+        core.on_pose(m.PoseWithCovarianceStamped(header, m.PoseWithCovariance(m.Pose(m.Point(0.2 * t, 0.0, 0.0)))), now)
+        detections = [m.Detection3D(header, [], m.BoundingBox3D(pedestrian_at(t, 4.0 + 0.5 * k)), str(k)) for k in range(pedestrians)]
+        core.on_detections(m.Detection3DArray(header, detections), now)
+        core.on_cmd_vel(m.Twist(m.Vector3(0.2, 0.0, 0.0)))
+        begin = time.perf_counter_ns()
+        core.decide(now)
+        times.append(time.perf_counter_ns() - begin)
+    return times
+
+
 def percentile_ms(samples_ns: list[int], q: float) -> float:
     return float(np.percentile(np.asarray(samples_ns), q)) / 1e6 if samples_ns else math.nan
 
@@ -65,14 +98,15 @@ class Client:
                           and self.peer.readers["cmd_vel_out"].get_subscription_matched_status().current_count > 0, timeout_s)
 
     def scene(self, t: float) -> None:
-        """Vehicle along x at 0.2 m/s, a pedestrian crossing at x = 2 m at 0.4 m/s, both arriving together (looping)."""
+        """Vehicle along x at 0.2 m/s, a pedestrian crossing at x = 4 m at 0.4 m/s, both arriving together (looping):
+        a game every period; the pod's front stays at least 0.95 m from the conflict zone, so the safety envelope is
+        evaluated every period but keeps the option to stop and never stops it (every command comes back)."""
         t = t % 8.0
         header = m.Header(m.stamp(time.time_ns()), "map")
         self.peer.publish("pose", m.PoseWithCovarianceStamped(header, m.PoseWithCovariance(m.Pose(m.Point(0.2 * t, 0.0, 0.0)))))
         if int(t * 10) % 10 == 0:
             self.peer.publish("plan", m.Path(header, [m.PoseStamped(header, m.Pose(m.Point(0.1 * i, 0.0, 0.0))) for i in range(100)]))
-        position = m.Pose(m.Point(2.0, -4.0 + 0.4 * t, 0.9))
-        self.peer.publish("detections", m.Detection3DArray(header, [m.Detection3D(header, [], m.BoundingBox3D(position), "1")]))
+        self.peer.publish("detections", m.Detection3DArray(header, [m.Detection3D(header, [], m.BoundingBox3D(pedestrian_at(t)), "1")]))
 
     def round_trip_ns(self, sequence: int) -> int | None:
         """Publish one cmd_vel (its angular.z carries ``sequence``: angular is never modulated) and time its output."""
@@ -180,6 +214,10 @@ def main() -> None:
     print(f"\ndecision period {PERIOD_S} s, jitter |interval - period|:")
     for r in results[1:]:
         print(f"{r['name']:<18} decisions {r['decisions']:>4}  p50 {r['jitter_p50']:.3f} ms  p99 {r['jitter_p99']:.3f} ms  max {r['jitter_max']:.3f} ms")
+    print("\ndecide() in process (the game and the safety envelope):")
+    for pedestrians in (1, 10):
+        times = decision_times(pedestrians)
+        print(f"{pedestrians:>2} pedestrian(s)     p50 {percentile_ms(times, 50):.3f} ms  p99 {percentile_ms(times, 99):.3f} ms  n {len(times)}")
 
 
 if __name__ == "__main__":
