@@ -45,6 +45,16 @@ def test_yaml_then_overrides(tmp_path):
     ("controller.speed=1", "unknown controller setting(s) speed"),
     ("pedestrian_classes=person", "pedestrian_classes must be a list"),
     ("noequals", "expected KEY=VALUE"),
+    ("safety=fast", "safety must be one of envelope, none"),
+    ("envelope.assumption=reckless", "envelope.assumption must be one of walking, worst-case"),
+    ("envelope.max_decel=0.2", "envelope.max_decel (0.2) must be at least envelope.comfort_decel (0.5)"),
+    ("envelope.comfort_decel=0", "envelope.comfort_decel must be a number > 0"),
+    ("envelope.stop_margin=-0.1", "envelope.stop_margin must be a number >= 0"),
+    ("envelope.reaction=nan", "envelope.reaction must be a number >= 0"),
+    ("envelope.brake=1", "unknown setting(s) envelope.brake"),
+    ("vehicle.front=2", "vehicle.front (2) must be within vehicle.length (1.5)"),
+    ("vehicle.width=0", "vehicle.width must be a number > 0"),
+    ("pedestrian_radius=true", "pedestrian_radius must be a number > 0"),
 ])
 def test_bad_settings_name_what_is_wrong(override, named):
     with pytest.raises(ChickenInputError, match=named.replace("(", r"\(").replace(")", r"\)")):

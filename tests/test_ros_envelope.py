@@ -31,7 +31,6 @@ pytest.importorskip("cyclonedds")
 
 from test_ros_safety import SECOND, T0, assert_not_faster, detection, finite_twists, header, make_core, plan, pose  # noqa: E402
 
-from chicken_traffic.errors import ChickenInputError  # noqa: E402
 from chicken_traffic.safety import BRAKE, COMMITTED, EMERGENCY, FREE, KEEP_OPTION  # noqa: E402
 from vehicle_io import messages as m  # noqa: E402
 from vehicle_io.config import load_config  # noqa: E402
@@ -350,24 +349,7 @@ def test_modulate_holds_the_cap(command, multiplier, cap):
             assert published == m.Twist()
 
 
-# -- settings -------------------------------------------------------------------------------------------------
-
-@pytest.mark.parametrize("override, named", [
-    ("safety=fast", "safety must be one of envelope, none"),
-    ("envelope.assumption=reckless", "envelope.assumption must be one of walking, worst-case"),
-    ("envelope.max_decel=0.2", "envelope.max_decel (0.2) must be at least envelope.comfort_decel (0.5)"),
-    ("envelope.comfort_decel=0", "envelope.comfort_decel must be a number > 0"),
-    ("envelope.stop_margin=-0.1", "envelope.stop_margin must be a number >= 0"),
-    ("envelope.reaction=nan", "envelope.reaction must be a number >= 0"),
-    ("envelope.brake=1", "unknown setting(s) envelope.brake"),
-    ("vehicle.front=2", "vehicle.front (2) must be within vehicle.length (1.5)"),
-    ("vehicle.width=0", "vehicle.width must be a number > 0"),
-    ("pedestrian_radius=true", "pedestrian_radius must be a number > 0"),
-])
-def test_bad_envelope_settings_name_what_is_wrong(override, named):
-    with pytest.raises(ChickenInputError, match=named.replace("(", r"\(").replace(")", r"\)")):
-        load_config(None, [override])
-
+# -- settings (bad values: test_ros_config) -------------------------------------------------------------------
 
 def test_reaction_defaults_to_the_update_period():
     assert make_core(update_period=0.25).envelope.kinematics["reaction_s"] == 0.25

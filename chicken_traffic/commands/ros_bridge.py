@@ -20,7 +20,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "ros-bridge",
         help="run the ChickenSpeedModulator ROS 2 node (Cyclone DDS, no ROS install needed)",
         description="Subscribes to nav2's /cmd_vel, /plan, /localization_pose and pedestrian detections; publishes "
-        "/cmd_vel_chicken_modulated, /chicken_game_info, a conflict marker and a JSON status. "
+        "/cmd_vel_chicken_modulated (under the safety envelope's cap unless safety=none), /chicken_game_info, a conflict "
+        "marker, a JSON status and the envelope's state on /diagnostics. "
         "Example: chicken-traffic ros-bridge --config vehicle_io/pod.yaml --record run.mcap",
     )
     parser.add_argument("--config", type=Path, metavar="YAML", help="settings file (see vehicle_io/pod.yaml); default: the pod's defaults")
