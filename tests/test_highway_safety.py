@@ -1,7 +1,8 @@
 """Safety invariants of the highway adapter's speed modulation (hypothesis property tests).
 
-Never faster than the command it modulates; no crash of the simulation loop on a bad multiplier;
-an invalid ego action is one clear error that changes nothing.
+Never faster than the command it modulates; no crash of the simulation loop on a bad multiplier,
+which stops the vehicle (the core's ``clean_multiplier``); an invalid ego action is one clear error
+that changes nothing.
 """
 
 import math
@@ -58,11 +59,35 @@ def test_slow_brakes_towards_the_modulated_speed(speed, target_speed):
 
 
 @given(value=ANYTHING)
-def test_safe_multiplier_never_raises_and_stays_in_unit_interval(value):
+def test_safe_multiplier_never_raises_stays_in_unit_interval_and_stops_on_junk(value):
     result = safe_multiplier(value)
     assert 0.0 <= result <= 1.0
-    if isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value):
-        assert result == min(max(value, 0.0), 1.0)
+    try:  # one number, or text that reads as one (numpy's conversion, as Python's float)
+        number = float(value) if isinstance(value, (bool, int, float, str)) else math.nan
+    except ValueError:
+        number = math.nan
+    if math.isnan(number):  # NaN, None, other text, lists: not one number, so the vehicle stops (it used to get full speed)
+        assert result == 0.0
+    else:
+        assert result == min(max(number, 0.0), 1.0)  # +inf: 1.0, -inf: 0.0
+
+
+@pytest.mark.parametrize("junk", [float("nan"), None, "fast", [0.5, 0.5]])
+def test_an_invalid_multiplier_brings_the_vehicle_to_a_stop(junk):
+    """On highway-env's own road and IDM: a vehicle given junk brakes to a standstill and stays there."""
+    vehicle = scene(ChickenIDMVehicle, 10.0, 10.0, None, 0.0, 1)
+    vehicle.speed_multiplier = junk
+    speeds, xs = [], []
+    for _ in range(15 * 10):  # 10 s at highway-env's 15 Hz
+        vehicle.act()
+        vehicle.step(1 / 15)
+        speeds.append(vehicle.speed)
+        xs.append(vehicle.position[0])
+    assert vehicle.speed_multiplier == 0.0
+    assert speeds[14] < 10.0 - 0.9 * IDMVehicle.ACC_MAX  # braking hard from the first second
+    # standing for the last 5 s: highway-env's IDM asked for 0 m/s chatters about it by +-0.2 m/s, in place
+    assert max(np.abs(speeds[-75:])) <= 0.25 and abs(xs[-1] - xs[-75]) < 0.1
+    assert xs[-1] - 100.0 < 10.0**2 / (2 * 0.9 * IDMVehicle.ACC_MAX) + 1.0  # stopped within its braking distance
 
 
 class _Env:

@@ -2,24 +2,24 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 from highway_env.vehicle.behavior import IDMVehicle
 
+from chicken_traffic.safety import clean_multiplier
+
 
 def safe_multiplier(value: Any) -> float:
-    """``value`` as a speed multiplier in [0, 1]; anything that is not a finite number gives 1.0.
+    """``value`` as one vehicle's speed multiplier, by the core's rule (``safety.clean_multiplier``):
+    clipped to [0, 1], and 0 (stop) for anything that is not one number (NaN, None, a list, text
+    that does not read as a number).
 
-    1.0 is "no modulation": the plain IDM command. Values above 1 are capped at 1, so a bad
-    multiplier can never make a vehicle faster than the command it modulates.
+    A bad multiplier can only slow a vehicle down; a missing one stops it. (Until the core rule,
+    this adapter gave such values 1.0, full speed.)
     """
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        return 1.0
-    return min(max(number, 0.0), 1.0) if math.isfinite(number) else 1.0
+    number = clean_multiplier(value)
+    return float(number) if number.ndim == 0 else 0.0
 
 
 class ChickenIDMVehicle(IDMVehicle):
@@ -31,8 +31,9 @@ class ChickenIDMVehicle(IDMVehicle):
 
     Invariants: the applied acceleration is never above the plain IDM command of the same frame
     (the min), steering and lane choice are exactly IDM/MOBIL's, and ``speed_multiplier`` is always
-    in [0, 1] whatever is assigned to it (see :func:`safe_multiplier`). Lane changes are off by
-    default (``enable_lane_change=False``): traffic keeps its lane through the crosswalk.
+    in [0, 1] whatever is assigned to it (see :func:`safe_multiplier`: not a number stops it). Lane
+    changes are off by default (``enable_lane_change=False``): traffic keeps its lane through the
+    crosswalk.
     """
 
     def __init__(self, road, position, heading: float = 0, speed: float = 0, target_lane_index=None,
