@@ -118,8 +118,9 @@ def test_slow_costs_delay():
 
 
 def test_crash_with_a_pedestrian_costs_the_vehicle_penalty_and_ends_the_episode():
-    # no game is ever interesting, so the pedestrian timed to meet the ego never slows
-    env = make(pedestrians_count=1, pedestrian_arrival_spread=0.0, pedestrian_rate=0.0, vehicles_count=0, pass_time=1e-6, vehicle_u_crash=50.0)
+    # no game is ever interesting, so the pedestrian timed to meet the ego never slows; no envelope to stop the ego
+    env = make(pedestrians_count=1, pedestrian_arrival_spread=0.0, pedestrian_rate=0.0, vehicles_count=0, pass_time=1e-6, vehicle_u_crash=50.0,
+               safety="none")
     trace, terminated = episode(env, [0], seed=11)
     obs, reward, info = trace[-1]
     assert terminated and info["crashed"] and not info["passed"]

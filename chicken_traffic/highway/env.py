@@ -9,6 +9,12 @@ Time: one step = one decision period = one tick of the game (``1 / policy_freque
 Boxes default to half of what each agent covers in a tick at FAST, so FAST = 2 boxes a tick and
 SLOW = 1, as in the game: vehicle 10 m/s -> 5 m boxes, pedestrian 1.4 m/s -> 0.7 m boxes at 1 Hz.
 
+Safety (``"safety"``): ``"envelope"`` (default) runs the safety envelope beneath the game on every
+vehicle, the IDM traffic and the ego alike (a shield for learning agents: whatever the action, the
+ego's acceleration is limited so that it keeps the option to stop; see
+:mod:`chicken_traffic.highway.envelope`); ``"none"`` is the paper's pure model, the envelope only
+judging who was at fault in a contact.
+
 Reward (the game's own utilities, for the ego = player X): ``-u_time`` for each step that starts
 with the ego still before the far edge of the crosswalk, ``-vehicle_u_crash`` on the step the
 ego crashes (into a pedestrian or a vehicle). Terminated: the ego crashed or has passed the
@@ -26,17 +32,20 @@ from highway_env.envs.common.abstract import AbstractEnv
 from highway_env.envs.common.action import action_factory
 from highway_env.envs.common.graphics import EnvViewer
 from highway_env.envs.common.observation import observation_factory
+from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.graphics import VehicleGraphics
 from highway_env.vehicle.kinematics import Vehicle
 
 from chicken_traffic.controller import BELIEFS, body_pass_time
 from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.highway.action import ChickenAction
+from chicken_traffic.highway.envelope import SAFETY_MODES, RoadEnvelope, settings_from_config
 from chicken_traffic.highway.games import CrosswalkGames, Games, conflict_distances, game_state
 from chicken_traffic.highway.observation import ChickenObservation
 from chicken_traffic.highway.pedestrian import Pedestrian
 from chicken_traffic.highway.road import CrosswalkRoad, crosswalk_network
 from chicken_traffic.highway.vehicles import ChickenIDMVehicle
+from chicken_traffic.safety import ASSUMPTIONS
 
 ROAD_NODES = ("0", "1")
 
@@ -101,6 +110,14 @@ def check_config(config: dict) -> None:
             f"[min, max] with 0 <= min <= max < crosswalk_x = {config['crosswalk_x']}")
     require(is_range("pedestrian_kerb_distance", 0), "pedestrian_kerb_distance", "[min, max] metres with 0 <= min <= max")
     require(config["beliefs"] in BELIEFS, "beliefs", " or ".join(repr(b) for b in BELIEFS))
+    require(config["safety"] in SAFETY_MODES, "safety", " or ".join(repr(m) for m in SAFETY_MODES))
+    require(config["envelope_assumption"] in ASSUMPTIONS, "envelope_assumption", " or ".join(repr(a) for a in ASSUMPTIONS))
+    require(is_number("vehicle_decel_mps2") and config["vehicle_decel_mps2"] > 0, "vehicle_decel_mps2", "a number > 0")
+    require(is_number("vehicle_emergency_decel_mps2") and config["vehicle_emergency_decel_mps2"] >= config["vehicle_decel_mps2"],
+            "vehicle_emergency_decel_mps2", "a number >= vehicle_decel_mps2")
+    require(is_number("envelope_stop_margin_m") and config["envelope_stop_margin_m"] >= 0, "envelope_stop_margin_m", "a number >= 0")
+    require(config["envelope_reaction_s"] is None or (is_number("envelope_reaction_s") and config["envelope_reaction_s"] >= 0),
+            "envelope_reaction_s", "None (one decision period) or a number >= 0")
 
 
 class CrosswalkEnv(AbstractEnv):
@@ -139,6 +156,13 @@ class CrosswalkEnv(AbstractEnv):
             "pedestrian_u_crash": 3.0,  # [s] the pedestrians' penalty: the paper's fit
             "beliefs": "own",  # each plays the symmetric game with its own penalty; "shared": both known
             "u_time": 1.0,  # cost of a tick
+            # the safety envelope beneath the game (chicken_traffic.highway.envelope)
+            "safety": "envelope",  # "none": the paper's pure model
+            "vehicle_decel_mps2": -IDMVehicle.COMFORT_ACC_MIN,  # [m/s2] 5: comfortable braking, highway-env's IDM
+            "vehicle_emergency_decel_mps2": IDMVehicle.ACC_MAX,  # [m/s2] 6: the hardest highway-env's IDM brakes
+            "envelope_reaction_s": None,  # [s] None: one decision period
+            "envelope_stop_margin_m": 1.0,  # [m] kept before the crosswalk
+            "envelope_assumption": "walking",  # or "worst-case" (RSS-like), see chicken_traffic.safety
             # rendering
             "screen_width": 900, "screen_height": 260, "scaling": 6.5, "centering_position": [0.25, 0.5],
         })
@@ -164,7 +188,8 @@ class CrosswalkEnv(AbstractEnv):
         check_config(self.config)
         cfg = self.config
         network, crosswalk = crosswalk_network(cfg["lanes_count"], cfg["road_length"], cfg["vehicle_fast_speed"], cfg["crosswalk_x"], cfg["crosswalk_width"])
-        self.road = CrosswalkRoad(network, crosswalk, np_random=self.np_random, record_history=cfg["show_trajectories"])
+        self.road = CrosswalkRoad(network, crosswalk, RoadEnvelope(settings_from_config(cfg)), np_random=self.np_random,
+                                  record_history=cfg["show_trajectories"])
         self.chicken = CrosswalkGames(seed=int(self.np_random.integers(2**62)), **controller_settings(cfg))
         self._step_rewards = {"time": 0.0, "crash": 0.0}
         self._create_ego()
@@ -244,6 +269,8 @@ class CrosswalkEnv(AbstractEnv):
         self._players = (vehicles, pedestrians)
 
     def _apply_games(self) -> None:
+        """Set every agent's multiplier for the period; the envelope decides on its first frame."""
+        self.road.envelope.due = True
         vehicles, pedestrians = self._players
         for vehicle, multiplier in zip(vehicles, self._decisions.vehicle_multipliers, strict=True):
             if isinstance(vehicle, ChickenIDMVehicle):
@@ -292,8 +319,16 @@ class CrosswalkEnv(AbstractEnv):
             "game": None if self._decisions.ego is None else self._decisions.ego.to_dict(),
             "pedestrians": len(self.road.pedestrians),
             "pedestrian_crashes": sum(p.crashed for p in self.road.pedestrians),
+            "traffic_speed": self.traffic_speed(),
+            "safety": self.config["safety"],
+            **self.road.envelope.metrics(self.vehicle),
         })
         return info
+
+    def traffic_speed(self) -> float:
+        """Mean speed (m/s) of the vehicles other than the ego; NaN without any."""
+        speeds = [v.speed for v in self.road.vehicles if v is not self.vehicle]
+        return float(np.mean(speeds)) if speeds else math.nan
 
     def render(self) -> np.ndarray | None:
         """highway-env's rendering; offscreen frames are drawn even under ``SDL_VIDEODRIVER=dummy``

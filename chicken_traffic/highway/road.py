@@ -9,12 +9,16 @@ collision checks, kinematics observation, IDM front-object search and graphics a
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from highway_env.road.lane import LineType, StraightLane
 from highway_env.road.road import Road, RoadNetwork
 
 from chicken_traffic.highway.pedestrian import Pedestrian
+
+if TYPE_CHECKING:  # the envelope module imports this one
+    from chicken_traffic.highway.envelope import RoadEnvelope
 
 CROSSWALK_NODES = ("crosswalk-start", "crosswalk-end")
 
@@ -58,18 +62,45 @@ def crosswalk_network(lanes: int, length: float, speed_limit: float, crosswalk_x
 
 
 class CrosswalkRoad(Road):
-    """A highway-env Road whose pedestrians walk: they step before the collision checks."""
+    """A highway-env Road whose pedestrians walk (they step before the collision checks) and whose
+    vehicles drive under the safety envelope (:mod:`chicken_traffic.highway.envelope`)."""
 
-    def __init__(self, network: RoadNetwork, crosswalk: Crosswalk, **kwargs) -> None:
+    def __init__(self, network: RoadNetwork, crosswalk: Crosswalk, envelope: RoadEnvelope, **kwargs) -> None:
         super().__init__(network, **kwargs)
         self.crosswalk = crosswalk
+        self.envelope = envelope
 
     @property
     def pedestrians(self) -> list[Pedestrian]:
         return [o for o in self.objects if isinstance(o, Pedestrian)]
 
+    def neighbour_vehicles(self, vehicle: Any, lane_index: tuple | None = None) -> tuple[Any, Any]:
+        """highway-env's vehicles (and objects) ahead of and behind ``vehicle``; under the envelope
+        without the pedestrians, which the envelope alone answers for (highway-env's IDM would
+        otherwise brake for a pedestrian up to 1 m beyond its lane's edge as if it stood in the lane,
+        and so stop on the crosswalk it had committed to clear)."""
+        if not self.envelope.settings.enforce:
+            return super().neighbour_vehicles(vehicle, lane_index)
+        objects = self.objects
+        self.objects = [o for o in objects if not isinstance(o, Pedestrian)]
+        try:
+            return super().neighbour_vehicles(vehicle, lane_index)
+        finally:
+            self.objects = objects
+
+    def act(self) -> None:
+        """On a decision's first frame the envelope decides (on the positions the game saw, the ego's
+        new action set), then every vehicle acts."""
+        if self.envelope.due:
+            self.envelope.decide(self.vehicles, self.pedestrians, self.crosswalk)
+        super().act()
+
     def step(self, dt: float) -> None:
-        """Move pedestrians, then vehicles, then check every vehicle against vehicles and objects."""
-        for pedestrian in self.pedestrians:
+        """Move pedestrians, then vehicles within the envelope's limits, then check every vehicle
+        against vehicles and objects; then record which vehicle touched which pedestrian."""
+        pedestrians = self.pedestrians
+        for pedestrian in pedestrians:
             pedestrian.step(dt)
-        super().step(dt)
+        with self.envelope.limiting(dt):
+            super().step(dt)
+        self.envelope.record_contacts(self.vehicles, pedestrians, dt)

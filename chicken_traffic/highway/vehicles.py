@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 from highway_env.vehicle.behavior import IDMVehicle
+from highway_env.vehicle.controller import ControlledVehicle
 
 from chicken_traffic.safety import clean_multiplier
 
@@ -20,6 +21,19 @@ def safe_multiplier(value: Any) -> float:
     """
     number = clean_multiplier(value)
     return float(number) if number.ndim == 0 else 0.0
+
+
+def commanded_speed(vehicle: Any, period: float) -> tuple[float, float]:
+    """The speed (m/s) a vehicle's own command aims for over the next ``period`` s, and the speed it
+    desires (the one the game modulates): a Chicken IDM vehicle's modulated and plain target speeds;
+    any other speed-controlled vehicle's target speed, twice; a vehicle driven by its acceleration
+    (highway-env's ContinuousAction) the speed that acceleration reaches in the period, twice."""
+    if isinstance(vehicle, ChickenIDMVehicle):
+        return vehicle.target_speed * vehicle.speed_multiplier, vehicle.target_speed
+    if isinstance(vehicle, ControlledVehicle):
+        return vehicle.target_speed, vehicle.target_speed
+    reached = max(vehicle.speed + float(vehicle.action["acceleration"]) * period, 0.0)
+    return reached, reached
 
 
 class ChickenIDMVehicle(IDMVehicle):
