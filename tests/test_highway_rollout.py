@@ -1,4 +1,4 @@
-"""examples/highway_rollout.py: the table, files and GIF, and Ctrl-C keeping what was collected."""
+"""examples/highway_rollout.py: the table for both safety modes, files and GIF, and Ctrl-C keeping what was collected."""
 
 import json
 import os
@@ -19,14 +19,29 @@ def test_rollout_writes_table_files_plot_and_gif(tmp_path):
     result = subprocess.run([sys.executable, str(EXAMPLE), "--episodes", "3", "--out", str(tmp_path)], capture_output=True, text=True, timeout=300, env=ENV)
     assert result.returncode == 0, result.stderr
     table = [line for line in result.stdout.splitlines() if line.startswith("| ")]
-    assert [line.split("|")[1].strip() for line in table[1:]] == ["chicken", "always-yield", "never-yield"]
+    policies = ["chicken", "always-yield", "never-yield"]
+    assert [tuple(cell.strip() for cell in line.split("|")[1:3]) for line in table[1:]] == [
+        (mode, policy) for mode in ("envelope", "none") for policy in policies]
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["complete"] and [s["episodes"] for s in summary["summary"]] == [3, 3, 3]
-    assert all(0 <= s["crash_rate"] <= 1 and s["mean_return"] < 0 for s in summary["summary"])
-    assert len((tmp_path / "episodes.csv").read_text().splitlines()) == 1 + 9
+    assert summary["complete"] and [s["episodes"] for s in summary["summary"]] == [3] * 6
+    assert summary["config"]["safety"] == ["envelope", "none"]
+    assert all(0 <= s["crash_rate"] <= 1 and 0 <= s["through_rate"] <= 1 and s["mean_return"] < 0 for s in summary["summary"])
+    for s in summary["summary"]:  # "none" never brakes for the envelope
+        assert s["safety"] == "envelope" or s["ego_envelope_brakes"] == s["ego_emergency_stops"] == s["traffic_emergency_stops"] == 0
+    lines = (tmp_path / "episodes.csv").read_text().splitlines()
+    assert len(lines) == 1 + 18 and lines[0].startswith("safety,policy,episode,seed,")
     assert (tmp_path / "summary.png").stat().st_size > 0 and (tmp_path / "summary.svg").stat().st_size > 0
     gif = Image.open(tmp_path / "episode.gif")
     assert gif.n_frames > 5 and gif.size == (900, 260)
+
+
+def test_one_safety_mode(tmp_path):
+    result = subprocess.run([sys.executable, str(EXAMPLE), "--episodes", "1", "--safety", "none", "--no-gif", "--out", str(tmp_path)],
+                            capture_output=True, text=True, timeout=300, env=ENV)
+    assert result.returncode == 0, result.stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert [(s["safety"], s["policy"]) for s in summary["summary"]] == [("none", p) for p in ("chicken", "always-yield", "never-yield")]
+    assert not (tmp_path / "episode.gif").exists()
 
 
 def test_ctrl_c_writes_partial_results_marked_incomplete(tmp_path):
