@@ -2,7 +2,9 @@
 
 The baseline is the same environment with no pedestrians (IDM traffic only, no game to play);
 ratios are against it. Steps include the resets of the episodes they end (random FAST/SLOW
-actions). Also times the Chicken decisions of one step alone. Run:
+actions). Every scene runs under the safety envelope (the default) but one, the default scene
+with ``"safety": "none"``. Also times the Chicken decisions of one step alone, and the envelope's
+(one decision a step; it also judges faults under ``"none"``). Run:
 ``.venv/bin/python benchmarks/bench_highway.py``.
 """
 
@@ -23,6 +25,7 @@ STEPS = 300
 SCENES = {
     "no pedestrians (baseline)": {"pedestrians_count": 0, "pedestrian_rate": 0.0},
     "default: 1 pedestrian + 0.1/s": {},
+    "default, safety none": {"safety": "none"},
     "crowded: 8 pedestrians + 1/s": {"pedestrians_count": 8, "pedestrian_rate": 1.0},
 }
 
@@ -53,14 +56,26 @@ def decision_time(config: dict, repeats: int = 200) -> float:
     return (time.perf_counter() - start) / repeats
 
 
+def envelope_time(config: dict, repeats: int = 200) -> float:
+    """Seconds for the envelope's decision of one step (all pairs) in that scene."""
+    env = gymnasium.make("chicken_traffic/Crosswalk-v0", config=config).unwrapped
+    env.reset(seed=0)
+    road = env.road
+    start = time.perf_counter()
+    for _ in range(repeats):
+        road.envelope.decide(road.vehicles, road.pedestrians, road.crosswalk)
+    return (time.perf_counter() - start) / repeats
+
+
 def main() -> None:
     rows = []
     baseline = None
     for name, config in SCENES.items():
         rate = steps_per_second(config)
         baseline = baseline or rate
-        rows.append((name, f"{rate:,.0f}", f"{rate / baseline:.2f}x", f"{decision_time(config) * 1e3:.2f} ms"))
-    header = ("scene", "steps/s", "vs baseline", "games per step")
+        rows.append((name, f"{rate:,.0f}", f"{rate / baseline:.2f}x", f"{decision_time(config) * 1e3:.2f} ms",
+                     f"{envelope_time(config) * 1e3:.2f} ms"))
+    header = ("scene", "steps/s", "vs baseline", "games per step", "envelope per step")
     widths = [max(len(str(row[i])) for row in [header, *rows]) for i in range(len(header))]
     for row in [header, *rows]:
         print("  ".join(str(cell).ljust(width) for cell, width in zip(row, widths, strict=True)))
