@@ -70,6 +70,8 @@ WALK_ON_FRACTION = 0.5
 """A pedestrian walking in the band is assumed to keep at least this share of its FAST speed (SLOW)."""
 STANDING_SPEED_MPS = 0.1
 """A pedestrian slower than this stands: it earns no credit for walking out of the band."""
+VIOLATION_TOLERANCE_MPS = 0.05
+"""Speed changes smaller than this do not count as breaking the pedestrian assumption (simulators' rounding)."""
 DISTANCE_LIMIT, SPEED_LIMIT, MIN_FAST_SPEED = 1e6, 1e3, 1e-3
 """Inputs beyond these (m, m/s) are not measurements: they count as missing and fail safe."""
 
@@ -222,10 +224,26 @@ def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: An
     return EnvelopeDecision(cap=cap, state=state.astype(object), can_stop=can_stop, pedestrian_inside=inside)
 
 
+def breaks_assumption(across: float, walk: float, last_across: float, last_walk: float, low: float, high: float,
+                      fast: float, assumption: str) -> bool:
+    """Whether a person's step from (``last_across``, ``last_walk``) to (``across``, ``walk``) breaks the
+    envelope's pedestrian assumption (see the module docstring), the band being (``low``, ``high``):
+    faster than FAST toward the band; with ``"walking"`` also slowing inside the band below
+    ``min(last_walk, WALK_ON_FRACTION * fast)``, or coming back into it from past it."""
+    if walk > fast + VIOLATION_TOLERANCE_MPS:
+        return True
+    if assumption != "walking":
+        return False
+    inside = low <= across < high
+    floor = min(last_walk, WALK_ON_FRACTION * fast)
+    return (inside and last_walk >= STANDING_SPEED_MPS and walk < floor - VIOLATION_TOLERANCE_MPS) or (
+        last_across >= high and across < high)
+
+
 def clean_multiplier(value: Any) -> np.ndarray:
     """A speed multiplier made safe, the one rule of every adapter: clipped to [0, 1], and 0 (stop)
-    for anything that is not a number (NaN, None, text): a bad decision can only slow a vehicle down,
-    and a missing one fails safe."""
+    for anything that is not a number (NaN, None, text that does not read as one): a bad decision can
+    only slow a vehicle down, and a missing one fails safe."""
     try:
         number = np.asarray(value, dtype=float)
     except (TypeError, ValueError):

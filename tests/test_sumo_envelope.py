@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import traci.constants as tc
 
+from chicken_traffic.safety import breaks_assumption
 from chicken_traffic.sumo import envelope
 from chicken_traffic.sumo.conflicts import build_conflict_map
 from chicken_traffic.sumo.metrics import Interaction
@@ -61,7 +62,7 @@ def test_a_person_on_the_zebra_is_placed_against_each_lane():
 ])
 def test_what_breaks_the_walking_assumption(step, broken):
     across, walk, last_across, last_walk = step
-    assert envelope.breaks_assumption(across, walk, last_across, last_walk, -1.84, 1.84, 1.3, "walking") is broken
+    assert breaks_assumption(across, walk, last_across, last_walk, -1.84, 1.84, 1.3, "walking") is broken
 
 
 def test_fault_is_the_vehicles_unless_the_person_broke_the_assumption_when_it_could_not_stop():

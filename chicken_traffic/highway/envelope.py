@@ -41,7 +41,7 @@ present pose (a rectangle rotated by its heading):
   ``stop_margin / (1.5 dt)`` in a period (10 m/s with the defaults; FAST is 10 m/s).
 
 **Fault.** A contact is ``collision_vehicle_at_fault`` unless the pedestrian broke the envelope's
-assumption while the vehicle could no longer stop (``chicken_traffic.sumo.envelope.breaks_assumption``,
+assumption while the vehicle could no longer stop (``chicken_traffic.safety.breaks_assumption``,
 the same rule as SUMO's): faster than FAST, slowing in the band below the walk-on floor, coming back.
 Pedestrians here never do; but they *appear* (at reset and arriving at the kerbs), and a pedestrian
 first seen when the vehicle could no longer stop before the zone counts as breaking it then: the
@@ -62,8 +62,7 @@ from highway_env import utils
 from chicken_traffic.highway.pedestrian import Pedestrian
 from chicken_traffic.highway.road import Crosswalk
 from chicken_traffic.highway.vehicles import ChickenIDMVehicle, commanded_speed
-from chicken_traffic.safety import BRAKE, COMMITTED, EMERGENCY, EnvelopeDecision, envelope, slowest_per_agent
-from chicken_traffic.sumo.envelope import breaks_assumption
+from chicken_traffic.safety import BRAKE, COMMITTED, EMERGENCY, EnvelopeDecision, breaks_assumption, envelope, slowest_per_agent
 
 SAFETY_MODES = ("envelope", "none")
 """``"envelope"``: the envelope caps every vehicle; ``"none"``: the paper's pure model (the envelope only judges faults)."""

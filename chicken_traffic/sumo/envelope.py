@@ -18,10 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from chicken_traffic.safety import EMERGENCY, STANDING_SPEED_MPS, WALK_ON_FRACTION, EnvelopeDecision, envelope
-
-VIOLATION_TOLERANCE_MPS = 0.05
-"""Speed changes smaller than this do not count as breaking the pedestrian assumption (SUMO's rounding)."""
+from chicken_traffic.safety import EMERGENCY, EnvelopeDecision, envelope
 
 
 def band_half_width(scenario: Mapping[str, Any]) -> float:
@@ -71,19 +68,3 @@ def reachable_speed(decided: EnvelopeDecision, speed: np.ndarray, scenario: Mapp
     vehicles, period = scenario["vehicles"], scenario["decision_period_s"]
     decel = np.where(decided.state == EMERGENCY, vehicles["emergency_decel_mps2"], vehicles["decel_mps2"])
     return np.maximum(decided.cap, speed - decel * period)
-
-
-def breaks_assumption(across: float, walk: float, last_across: float, last_walk: float, low: float, high: float,
-                      fast: float, assumption: str) -> bool:
-    """Whether a person's step from (``last_across``, ``last_walk``) to (``across``, ``walk``) breaks the
-    envelope's pedestrian assumption (``chicken_traffic.safety``), the band being (``low``, ``high``):
-    faster than FAST toward the band; with ``"walking"`` also slowing inside the band below
-    ``min(last_walk, WALK_ON_FRACTION * fast)``, or coming back into it from past it."""
-    if walk > fast + VIOLATION_TOLERANCE_MPS:
-        return True
-    if assumption != "walking":
-        return False
-    inside = low <= across < high
-    floor = min(last_walk, WALK_ON_FRACTION * fast)
-    return (inside and last_walk >= STANDING_SPEED_MPS and walk < floor - VIOLATION_TOLERANCE_MPS) or (
-        last_across >= high and across < high)

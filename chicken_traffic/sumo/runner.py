@@ -23,7 +23,7 @@ import numpy as np
 
 from chicken_traffic.controller import FAST, SLOW, ChickenController, agent_controllers
 from chicken_traffic.errors import ChickenInputError
-from chicken_traffic.safety import BRAKE, COMMITTED, EMERGENCY, EnvelopeDecision, slowest_per_agent
+from chicken_traffic.safety import BRAKE, COMMITTED, EMERGENCY, EnvelopeDecision, breaks_assumption, slowest_per_agent
 from chicken_traffic.sumo import backend, demand, envelope, metrics, policies
 from chicken_traffic.sumo.conflicts import ConflictMap, build_conflict_map
 from chicken_traffic.sumo.nets import resolve_net
@@ -320,7 +320,7 @@ class Run:
             contact = gap_list[i] < 0 or key[:2] in self.sumo_collisions
             # what the person did before any contact (after it, it is pushed about): did it keep to the assumption?
             if not (record.collision or contact or record.pedestrian_broke_assumption) and record.last_across == record.last_across:
-                if envelope.breaks_assumption(across[i], walk[i], record.last_across, record.last_walk, low[i], high[i],
+                if breaks_assumption(across[i], walk[i], record.last_across, record.last_walk, low[i], high[i],
                                               fast, assumption):
                     record.pedestrian_broke_assumption, record.vehicle_could_stop_then = True, can_stop[i]
             record.last_across, record.last_walk = across[i], walk[i]
