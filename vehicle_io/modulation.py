@@ -41,7 +41,10 @@ def modulate(command: Twist, speed_multiplier: float, speed_cap: float = math.in
     linear, angular = command.linear, command.angular
     if linear.x < 0:
         return Twist(Vector3(linear.x, linear.y, linear.z), Vector3(angular.x, angular.y, angular.z))
-    factor = float(clean_multiplier(speed_multiplier))
+    # the core's rule; a number already in [0, 1] is what it returns, so it skips numpy, whose calls let the
+    # recorder's thread take the GIL mid-command (take to publish 0.02 -> 0.09 ms, benchmarks/bench_ros.py)
+    valid = isinstance(speed_multiplier, float) and 0.0 <= speed_multiplier <= 1.0
+    factor = speed_multiplier if valid else float(clean_multiplier(speed_multiplier))
     cap = speed_cap if speed_cap >= 0 else 0.0  # NaN compares False: a stop
     speed = forward_speed(command)
     if speed * factor > cap:
