@@ -217,3 +217,12 @@ def test_sigterm_stops_a_sweep_like_ctrl_c(tmp_path):
     assert rows[0]["status"] == "complete" and 1 <= len(rows) <= 2  # what finished is kept, the run in flight stopped
     assert all(row["status"] == "incomplete" for row in rows[1:])
     assert sorted(p.name for p in (out / "runs").iterdir()) == [Path(row["run_dir"]).name for row in rows]  # the rest never started
+
+
+@pytest.mark.parametrize("spec", sorted((Path(__file__).resolve().parents[1] / "scenarios" / "sweeps").glob("*.toml")),
+                         ids=lambda p: p.stem)
+def test_every_shipped_study_spec_loads_and_plans_distinct_runs(spec, tmp_path):
+    from chicken_traffic.sumo.sweep import load_spec, plan
+
+    tasks = plan(load_spec(spec), tmp_path)
+    assert len(tasks) >= 8 and len({task.out_dir for task in tasks}) == len(tasks)
