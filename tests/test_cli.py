@@ -105,3 +105,10 @@ def test_model_curves_read_the_diagonal():
     np.testing.assert_array_equal(curve["boxes"], np.arange(10, 1, -1))
     np.testing.assert_allclose(curve["yield_prob"], solve(10.0, size=11).diagonal()[0][10:1:-1, 0])
     assert np.all(np.diff(curve["reach_without_yield"]) <= 0)
+
+
+def test_help_texts_print_a_plain_percent_sign(capsys):
+    for command in ("fit", "compare", "sweep"):
+        with pytest.raises(SystemExit):
+            main([command, "--help"])
+        assert "95% interval" in capsys.readouterr().out

@@ -18,7 +18,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "compare",
         help="compare vehicle and pedestrian policies on a SUMO scenario: a table and plots",
         description="Run every combination of --policies, --pedestrians, --pedestrian-demand and --seeds (rerunning "
-        "skips finished runs); print the means over seeds with their 95%% intervals and write comparison.csv, "
+        "skips finished runs); print the means over seeds with their 95% intervals and write comparison.csv, "
         "results.parquet, pareto, comparison and vehicle_delay figures (PNG, SVG), report.md and each run's "
         "outputs (runs/) to --out.",
     )

@@ -12,7 +12,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "fit",
         help="fit the pedestrians' crash penalty to observed yields (report.json, Fig. 7, Fig. 8)",
         description="Filter observations as the paper did (first 2 m of each crossing, repeats in the final box, "
-        "uninteresting states), fit U_crash by maximum likelihood with a profile-likelihood 95%% interval, and "
+        "uninteresting states), fit U_crash by maximum likelihood with a profile-likelihood 95% interval, and "
         "write report.json, yield_by_distance.csv, profile_likelihood.csv and Fig. 7 / Fig. 8 as PNG and SVG. "
         "DATA: observation CSV/Parquet files (columns in chicken_traffic.fit), the SUMO runner's decisions.csv, "
         "or .mcap recordings of /chicken_game_info (one subject each).",

@@ -47,7 +47,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "sweep",
         help="a resumable study: every combination of a spec's policies, demands, seeds and scenario values",
         description="Run the product of a sweep spec's lists (see chicken_traffic/commands/sweep.py); rerunning skips "
-        "finished runs. Writes results.parquet, comparison.csv (means with 95%% intervals), pareto, comparison and "
+        "finished runs. Writes results.parquet, comparison.csv (means with 95% intervals), pareto, comparison and "
         "vehicle_delay figures (PNG, SVG), report.md and each run's outputs (runs/) to --out.",
     )
     parser.add_argument("spec", type=Path, help="sweep spec TOML file, e.g. scenarios/sweeps/penalty.toml")
