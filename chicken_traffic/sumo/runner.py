@@ -8,9 +8,13 @@ Each decision step (every ``decision_period_s``):
    junction, both within ``lookahead_s`` at FAST speed of the conflict point (``pairing``);
 3. decide all live pairs (both still before the conflict point) with one batched
    ``decide_distances`` call of the vehicle controller and one of the pedestrian controller;
-4. command speeds: a vehicle or pedestrian in several pairs takes the slowest of its commands;
-   the command is held until the next decision step;
-5. record decisions, interactions (separation, near misses, SUMO's collision reports).
+4. under the safety envelope (``safety = "envelope"``, chicken vehicles), cap every tracked pair's
+   command (``envelope``), braking no harder than the vType's ``decel`` but in an emergency;
+5. command speeds (the policy's registry entry says whether it commands at all: ``sumo-default``
+   never touches a vehicle): a vehicle or pedestrian in several pairs takes the slowest of its
+   commands (``chicken_traffic.safety.slowest_per_agent``); the command is held until the next step;
+6. record decisions, interactions (separation, near misses, SUMO's collision reports, envelope
+   states, whether the person kept to the envelope's assumption).
 """
 
 from __future__ import annotations
