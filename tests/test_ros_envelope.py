@@ -124,6 +124,15 @@ def test_a_stale_track_grows_by_its_fast_speed():
     assert [list(a[1:]) for a in core.envelope.zone(p, 0.2)] == [pytest.approx([0.75]), pytest.approx([4.5])]
 
 
+def test_perception_timeout_not_the_games_timeout_makes_a_track_stale_for_the_envelope():
+    # seen 2 s ago: with perception_timeout 3 s it is still fresh for the envelope (no growth, its
+    # walk credited), though the game (pedestrian_timeout 1 s) already plays without it
+    core = moving_pod(perception_timeout=3.0)
+    seen(core, 3.0, -2.0, velocity=(0.0, 0.4))
+    p = pairs_of(core, T0 + 2 * SECOND)
+    assert p.stale.tolist() == [False] and p.zone_growth.tolist() == [0.0]
+
+
 def test_a_zone_grows_toward_the_pod_only_as_far_as_it_can_stop():
     # 1.0 m of growth on a zone 0.3 m ahead: its near edge stops where the pod at 0.2 m/s still stops (0.02 m),
     # its far edge grows the whole metre; a pod already past stopping (0.01 m out) keeps its zone's edge

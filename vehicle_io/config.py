@@ -37,7 +37,8 @@ def default_config() -> dict[str, Any]:
         "pedestrian_source": "detections",  # or "people": people_msgs/People, which carries velocities
         "map_frame": "map",
         "update_period": 0.5,  # s between decisions; a decision holds until the next
-        "pedestrian_timeout": 1.0,  # s; an older track: no game, and the envelope no longer trusts its heading
+        "pedestrian_timeout": 1.0,  # s; an older track: no game (FAST)
+        "perception_timeout": 1.0,  # s; the envelope treats a track unseen this long as still possible, grown by FAST x age
         "pose_timeout": 1.0,  # s; an older pose means no pose
         "plan_timeout": None,  # s or None: nav2 publishes a plan only when it replans
         "velocity_smoothing": 0.5,  # weight of the newest velocity estimate (1 = no smoothing)
@@ -71,7 +72,7 @@ PEDESTRIAN_SOURCES = ("detections", "people")
 SAFETY_MODES = ("envelope", "none")
 """envelope: the safety envelope caps every command (vehicle_io.envelope); none: the game alone."""
 
-_POSITIVE = ("update_period", "pedestrian_timeout", "pose_timeout", "track_gate", "pedestrian_radius",
+_POSITIVE = ("update_period", "pedestrian_timeout", "perception_timeout", "pose_timeout", "track_gate", "pedestrian_radius",
              "envelope.comfort_decel", "envelope.max_decel", "vehicle.length", "vehicle.width")
 _NON_NEGATIVE = ("envelope.stop_margin", "envelope.band_margin", "vehicle.front")
 

@@ -14,7 +14,7 @@ across a pedestrian's path: both bodies and a margin) and ``Z = vehicle.width / 
 - a **standing** pedestrian (slower, seen only once, or inside the band without a crossing, such as
   one walking along the plan) may set off in any direction at any moment: its way in is the
   shortest, to its closest point of the plan (θ = 90°), with no credit for walking;
-- a **stale** track (no detection for ``pedestrian_timeout``) is not gone: it may have kept walking
+- a **stale** track (no detection for ``perception_timeout``) is not gone: it may have kept walking
   along its line or turned, at up to its FAST speed. So it has both: its line's crossings, without
   credit for walking on, and a standing pair where it was last seen; their bands, and the standing
   pair's zone, grow by ``FAST × age`` (a fresh track's the same way by its short age; a fresh
@@ -162,7 +162,7 @@ class PodEnvelope:
             length=vehicle["length"], width=vehicle["width"], front=vehicle["front"],
             pedestrian_radius=config["pedestrian_radius"], band_margin=settings["band_margin"],
             pedestrian_fast_speed=controller.pedestrian_fast_speed, min_pedestrian_speed=controller.min_pedestrian_speed,
-            stale_after_ns=int(config["pedestrian_timeout"] * 1e9),
+            stale_after_ns=int(config["perception_timeout"] * 1e9),
             kinematics={"period": period, "comfort_decel_mps2": settings["comfort_decel"], "max_decel_mps2": settings["max_decel"],
                         "reaction_s": period if settings["reaction"] is None else settings["reaction"],
                         "stop_margin_m": settings["stop_margin"], "assumption": settings["assumption"]},

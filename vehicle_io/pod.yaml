@@ -15,7 +15,8 @@ topics:
 pedestrian_source: detections   # or people: take positions and velocities from people_msgs/People
 map_frame: map
 update_period: 0.5        # s between decisions; each holds until the next
-pedestrian_timeout: 1.0   # s; an older track: no game (FAST); the envelope keeps it, grown by FAST x its age
+pedestrian_timeout: 1.0   # s; an older track: no game (FAST)
+perception_timeout: 1.0   # s; the envelope treats a track unseen this long as still there, grown by FAST x its age
 pose_timeout: 1.0         # s; an older pose counts as no pose
 plan_timeout: null        # s, or null: nav2 publishes a plan only when it replans
 velocity_smoothing: 0.5   # weight of the newest velocity estimate per track (1 = raw)
