@@ -80,19 +80,6 @@ def _plausible(values: np.ndarray, limit: float) -> np.ndarray:
     return np.isfinite(values) & (np.abs(values) <= limit)
 
 
-def default_config() -> dict[str, Any]:
-    """Every envelope setting and its default (a passenger car; adapters override from their vehicle)."""
-    return {
-        "comfort_decel_mps2": 4.5,  # SUMO's default vType decel
-        "max_decel_mps2": 9.0,  # SUMO's default vType emergencyDecel
-        "reaction_s": None,  # None: one decision period
-        "stop_margin_m": 1.0,
-        "standing_speed_mps": STANDING_SPEED_MPS,
-        "walk_on_fraction": WALK_ON_FRACTION,
-        "assumption": "walking",
-    }
-
-
 @dataclass(frozen=True)
 class EnvelopeDecision:
     """The envelope's answer for K pairs, arrays of shape (K,)."""
