@@ -4,9 +4,9 @@ Geometry of a pair (``chicken_traffic.sumo.pairing`` columns), from the person's
 vehicle's lane at the conflict point:
 
 - the *band* is the lane's centre line widened by half the vehicle's width, the person's radius and
-  ``envelope.band_margin_m``: the person is in it while ``|person_across|`` is below that half width
-  (the offset across the lane, not the straight-line distance to the conflict point, which overstates
-  how far a person walking off the crossing's centre is);
+  ``envelope.band_margin_m``, within the crossing's ends; the person's place in it is its offset across
+  the lane (``person_across``), not the straight-line distance to the conflict point, which overstates
+  how far a person walking off the crossing's centre is;
 - the *conflict zone* on the vehicle's path is the whole crossing (a person may walk anywhere on its
   width), widened by the person's radius, plus the vehicle's length to clear it.
 """

@@ -149,6 +149,9 @@ class VehiclePolicy:
     """The SUMO speed mode while the policy commands a vehicle (SUMO's own otherwise)."""
     plays_chicken: bool = False
     """Its commands (and recorded actions) are the game's decisions."""
+    needs_standing_time: bool = False
+    """Its rule reads the pairs' ``vehicle_stopped_s`` (how long each vehicle has stood), which the
+    runner tracks only then: a Python loop over every pair a step on a city net."""
 
     @property
     def commands(self) -> bool:
@@ -157,7 +160,7 @@ class VehiclePolicy:
 
 VEHICLE_POLICIES: dict[str, VehiclePolicy] = {policy.name: policy for policy in (
     VehiclePolicy("chicken", _chicken, plays_chicken=True),
-    VehiclePolicy("ttc-margin", _ttc_margin),
+    VehiclePolicy("ttc-margin", _ttc_margin, needs_standing_time=True),
     VehiclePolicy("sumo-default", None),
     VehiclePolicy("always-yield", _always_yield, speed_mode=SPEED_MODE_SUMO),  # SUMO's own yielding stays on too
     VehiclePolicy("never-yield", _never_yield),

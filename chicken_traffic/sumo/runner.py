@@ -270,7 +270,8 @@ class Run:
             self._pedestrian_commands(sim, {"person": np.zeros(0, object)}, np.zeros(0, bool), None)
             self._close_missing(set(), now, recorder)
             return
-        pairs["vehicle_stopped_s"] = self._standing_times(pairs, now)
+        if self.vehicle_policy.needs_standing_time:
+            pairs["vehicle_stopped_s"] = self._standing_times(pairs, now)
         dv, dp = pairs["vehicle_distance"], pairs["pedestrian_distance"]
         live = (dv > 0) & (dp > 0)
         safe = lambda d: np.where(live, np.maximum(d, 0.0), np.nan)  # no game for pairs already past
@@ -321,15 +322,14 @@ class Run:
             record.vehicle_min_speed_mps = min(record.vehicle_min_speed_mps, vehicle_speed[i])
             record.pedestrian_min_speed_mps = min(record.pedestrian_min_speed_mps, person_speed[i])
             record.near_miss |= near_list[i]
-            contact = gap_list[i] < 0 or key[:2] in self.sumo_collisions
+            overlap, reported = gap_list[i] < 0, key[:2] in self.sumo_collisions
             # what the person did before any contact (after it, it is pushed about): did it keep to the assumption?
-            if not (record.collision or contact or record.pedestrian_broke_assumption) and record.last_across == record.last_across:
-                if breaks_assumption(across[i], walk[i], record.last_across, record.last_walk, low[i], high[i],
-                                              fast, assumption):
+            if not (record.collision or overlap or reported or record.pedestrian_broke_assumption) and record.last_across == record.last_across:
+                if breaks_assumption(across[i], walk[i], record.last_across, record.last_walk, low[i], high[i], fast, assumption):
                     record.pedestrian_broke_assumption, record.vehicle_could_stop_then = True, can_stop[i]
             record.last_across, record.last_walk = across[i], walk[i]
-            record.collision_geometric |= gap_list[i] < 0
-            record.collision_sumo |= key[:2] in self.sumo_collisions
+            record.collision_geometric |= overlap
+            record.collision_sumo |= reported
             if enveloped and controlled[i]:
                 record.emergency_stop |= states[i] == EMERGENCY
                 record.envelope_brake |= states[i] == BRAKE
