@@ -2,6 +2,7 @@
 no contact in SUMO's own collision output where the pure game collides."""
 
 import csv
+import re
 import sys
 from pathlib import Path
 
@@ -46,10 +47,11 @@ def test_a_person_on_the_zebra_is_placed_against_each_lane():
     assert pairs["person_walk"][east] == pytest.approx(1.3) and pairs["person_walk"][west] == pytest.approx(1.3)
     # band: 0.9 (half the car) + 0.24 (the person's radius) + 0.7 (margin) each side, within the
     # crossing, which ends at the road's edges 1.6 m beyond each lane's centre line
-    low, high = envelope.band(pairs, scenario)
-    assert (low[east], high[east]) == pytest.approx((-1.6, 1.84)) and (low[west], high[west]) == pytest.approx((-1.84, 1.6))
+    low, high = envelope.band(pairs)  # measured by bisection to a millimetre
+    assert (low[east], high[east]) == pytest.approx((-1.6, 1.84), abs=2e-3)
+    assert (low[west], high[west]) == pytest.approx((-1.84, 1.6), abs=2e-3)
     distance, clear = envelope.zone(pairs, scenario)  # the whole 4 m crossing plus the radius, then the car
-    assert distance[east] == pytest.approx(11.5 - 2.24) and clear == pytest.approx(4.48 + 4.5)
+    assert distance[east] == pytest.approx(11.5 - 2.24, abs=2e-3) and clear == pytest.approx(4.48 + 4.5, abs=4e-3)
 
 
 @pytest.mark.parametrize("step, broken", [
@@ -63,6 +65,32 @@ def test_a_person_on_the_zebra_is_placed_against_each_lane():
 def test_what_breaks_the_walking_assumption(step, broken):
     across, walk, last_across, last_walk = step
     assert breaks_assumption(across, walk, last_across, last_walk, -1.84, 1.84, 1.3, "walking") is broken
+
+
+@pytest.mark.parametrize("last_across, across, broken", [
+    (-2.0, -1.0, True),  # steps into the band while a car stands in the zone
+    (-1.84, -1.5, True),  # from the band's very edge, where SUMO's walkers wait before a standing car
+    (-1.0, -0.5, False),  # was in the band before the car stood: walking on across it is kept to
+    (-3.0, -2.0, False),  # still before the band
+])
+def test_walking_into_a_car_standing_in_the_zone_breaks_either_assumption(last_across, across, broken):
+    for assumption in ("walking", "worst-case"):
+        assert breaks_assumption(across, 1.3, last_across, 1.3, -1.84, 1.84, 1.3, assumption, True) is broken
+        assert not breaks_assumption(across, 1.3, last_across, 1.3, -1.84, 1.84, 1.3, assumption, False)
+
+
+def test_every_contact_in_sumos_output_is_counted_once(tmp_path):
+    """The pure game collides: the summary's SUMO count equals the distinct (vehicle, person) pairs of
+    SUMO's own collision output, each held by one interaction or counted as untracked."""
+    base = load_scenario(SCENARIOS / "crosswalk.toml").with_overrides(duration_s=300.0, safety="none",
+                                                                    **{"pedestrians.per_hour": 800.0})
+    summary = simulate(base, "never-yield", "assertive", tmp_path, progress=False, decisions=False)
+    text = (tmp_path / "collisions.xml").read_text()
+    pairs = set(re.findall(r'type="crossing"[^>]*collider="([^"]+)" victim="([^"]+)"', text))
+    interactions = rows(tmp_path / "interactions.csv")
+    assert summary["collisions_sumo"] == len(pairs) > 5
+    assert sum(int(r["collision_sumo"]) for r in interactions) + summary["collisions_untracked"] == len(pairs)
+    assert {(r["vehicle_id"], r["pedestrian_id"]) for r in interactions if r["collision_sumo"] == "1"} <= pairs
 
 
 def test_fault_is_the_vehicles_unless_the_person_broke_the_assumption_when_it_could_not_stop():

@@ -135,9 +135,9 @@ def test_ttc_margin_stops_for_a_pedestrian_due_at_once_and_keeps_its_speed_befor
     (interaction,) = rows(tmp_path / "out" / "interactions.csv")
     assert interaction["passed_first"] == ("pedestrian" if stops else "vehicle")
     decisions = rows(tmp_path / "out" / "decisions.csv")
-    if stops:  # brakes to stop 1 m before the crossing, and goes on once the person is across
+    if stops:  # brakes to stop 1 m before the crossing, and goes on once the person is across (before standing)
         assert min(float(r["vehicle_command_mps"]) for r in decisions) < 5.0
-        assert float(interaction["vehicle_min_speed_mps"]) < 0.25 * 5.0 and interaction["collision"] == "0"
+        assert float(interaction["vehicle_min_speed_mps"]) < 0.3 * 5.0 and interaction["collision"] == "0"
     else:  # commanded 5 m/s at every step; driven at 5 m/s from the first command on (SUMO's own
         # junction model reacts to the person in the step it appears, before the first decision)
         assert {float(r["vehicle_command_mps"]) for r in decisions} == {5.0}

@@ -9,12 +9,13 @@ on the crossing is straight; on the approach this slightly understates the walk)
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.sumo.geometry import CrossingPath, arc_lengths, points_at
 from chicken_traffic.sumo.nets import crossings as read_crossings
 
 
@@ -33,6 +34,8 @@ class Conflict:
     """Unit vector of the vehicle's path at the conflict point (pedestrians are placed against it)."""
     speed_limit: float = float("inf")
     """The speed limit of the lane the conflict point lies on (m/s): a turning vehicle slows to it."""
+    geometry: CrossingPath | None = None
+    """The whole path and the crossing as polylines (shared by a path's tables): where bodies overlap."""
 
 
 @dataclass
@@ -172,20 +175,24 @@ def _add_path(table: ConflictMap, lane, connection, net, node_crossings) -> None
     """Enter the conflicts of one path (lane, internal lanes, next lane) into the three tables."""
     path = [lane, *_via_chain(connection, net), connection.getToLane()]
     starts = np.concatenate([[0.0], np.cumsum([p.getLength() for p in path[:-1]])])
+    polyline = _joined([np.asarray(piece.getShape(), dtype=float) for piece in path])
     found: list[tuple[float, Conflict]] = []
     for crossing_id, shape, half_width in node_crossings:
         for piece, start in zip(path, starts):
-            offset = _intersection(np.asarray(piece.getShape(), dtype=float), shape[0], shape[-1])
+            shape_points = np.asarray(piece.getShape(), dtype=float)
+            offset = _intersection(shape_points, shape[0], shape[-1])
             if offset is not None:
                 s = float(start + offset)
-                point, direction = _point_at(piece.getShape(), offset)
-                found.append((s, Conflict(crossing_id, s, point, half_width, direction, piece.getSpeed())))
+                at, heading = points_at(shape_points, arc_lengths(shape_points), np.array([offset]))
+                point, direction = (float(at[0, 0]), float(at[0, 1])), (float(heading[0, 0]), float(heading[0, 1]))
+                station = _intersection(polyline, shape[0], shape[-1])
+                geometry = CrossingPath(polyline, shape, half_width, float(station if station is not None else s))
+                found.append((s, Conflict(crossing_id, s, point, half_width, direction, piece.getSpeed(), geometry)))
                 break
     if not found:
         return
     found.sort(key=lambda item: item[0])
-    shifted = lambda shift: [Conflict(c.crossing, c.offset - shift, c.point, c.half_width, c.direction, c.speed_limit)
-                             for _, c in found]
+    shifted = lambda shift: [replace(c, offset=c.offset - shift) for _, c in found]
     table.approach.setdefault((lane.getID(), connection.getTo().getID()), []).extend(shifted(0.0))
     for piece, start in zip(path[1:-1], starts[1:-1]):
         table.internal.setdefault(piece.getID(), []).extend(shifted(float(start)))
@@ -193,15 +200,8 @@ def _add_path(table: ConflictMap, lane, connection, net, node_crossings) -> None
     table.exit.setdefault(exit_key, []).extend(shifted(float(starts[-1])))
 
 
-def _point_at(shape, offset: float) -> tuple[tuple[float, float], tuple[float, float]]:
-    """The point at arc length ``offset`` along polyline ``shape`` (clamped to its ends) and the unit
-    direction of the segment it lies on."""
-    points = np.asarray(shape, dtype=float)
-    steps = np.diff(points, axis=0)
-    lengths = np.hypot(*steps.T)
-    cumulative = np.concatenate([[0.0], np.cumsum(lengths)])
-    x = np.interp(offset, cumulative, points[:, 0])
-    y = np.interp(offset, cumulative, points[:, 1])
-    segment = int(np.clip(np.searchsorted(cumulative, offset, side="right") - 1, 0, len(steps) - 1))
-    direction = steps[segment] / max(lengths[segment], 1e-12)
-    return (float(x), float(y)), (float(direction[0]), float(direction[1]))
+def _joined(shapes: list[np.ndarray]) -> np.ndarray:
+    """Consecutive lane shapes as one polyline, without the repeated point where one lane meets the next."""
+    points = np.concatenate(shapes)
+    keep = np.concatenate([[True], np.hypot(*np.diff(points, axis=0).T) > 1e-9])
+    return points[keep]

@@ -1,14 +1,14 @@
 """The safety envelope (``chicken_traffic.safety``) on SUMO's pairs: their geometry, and who was at fault.
 
-Geometry of a pair (``chicken_traffic.sumo.pairing`` columns), from the person's position against the
-vehicle's lane at the conflict point:
+Geometry of a pair (``chicken_traffic.sumo.pairing`` columns, ``chicken_traffic.sumo.geometry``),
+along each one's own path, so that a car turning onto a crossing at a slant is measured as it drives:
 
-- the *band* is the lane's centre line widened by half the vehicle's width, the person's radius and
-  ``envelope.band_margin_m``, within the crossing's ends; the person's place in it is its offset across
-  the lane (``person_across``), not the straight-line distance to the conflict point, which overstates
-  how far a person walking off the crossing's centre is;
-- the *conflict zone* on the vehicle's path is the whole crossing (a person may walk anywhere on its
-  width), widened by the person's radius, plus the vehicle's length to clear it.
+- the *band* is the stretch of the crossing the vehicle's body sweeps (its half width, the person's
+  radius and ``envelope.band_margin_m`` from its path), within the crossing's ends (beyond them a
+  person is on the footway, where no vehicle drives); the person's place in it is its arc length on
+  the crossing (``person_across``), not the straight-line distance to the conflict point;
+- the *conflict zone* on the vehicle's path is where its body overlaps the whole crossing (a person
+  may walk anywhere on its width) widened by the person's radius, until its back has left it.
 """
 
 from __future__ import annotations
@@ -19,38 +19,31 @@ from typing import Any
 import numpy as np
 
 from chicken_traffic.safety import EMERGENCY, EnvelopeDecision, envelope
+from chicken_traffic.sumo.geometry import points_at
 
 
-def band_half_width(scenario: Mapping[str, Any]) -> float:
-    """Half the width (m) of the band a vehicle sweeps across a person's path."""
-    return scenario["vehicles"]["width_m"] / 2 + scenario["pedestrians"]["width_m"] / 2 + scenario["envelope"]["band_margin_m"]
-
-
-def band(pairs: Mapping[str, np.ndarray], scenario: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
-    """The band's edges across the lane, in each person's walking direction: the lane's centre line
-    plus and minus :func:`band_half_width`, within the crossing (off its ends a person is on the
-    footway, where no vehicle drives)."""
-    half = band_half_width(scenario)
-    return np.maximum(-half, pairs["crossing_from"]), np.minimum(half, pairs["crossing_to"])
+def band(pairs: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The band's edges on the crossing, in each person's walking direction, within the crossing."""
+    return np.maximum(pairs["band_low"], pairs["crossing_from"]), np.minimum(pairs["band_high"], pairs["crossing_to"])
 
 
 def zone(pairs: Mapping[str, np.ndarray], scenario: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
-    """Each vehicle's distance from its front to the near edge of its conflict zone, and the length to
-    clear it: the whole crossing (its width plus a person's radius each side), where anyone on it may
-    walk, and the vehicle's length; a vehicle that stops for a person stops before the crossing."""
-    half = pairs["half_width"] + scenario["pedestrians"]["width_m"] / 2
-    return pairs["vehicle_distance"] - half, 2 * half + scenario["vehicles"]["length_m"]
+    """Each vehicle's distance from its front to the near edge of its conflict zone, and the distance its
+    front travels from there until its body has left the crossing; a vehicle that stops for a person
+    stops before the crossing."""
+    return pairs["vehicle_distance"] - pairs["zone_before"], pairs["zone_before"] + pairs["zone_after"]
 
 
 def pair_envelope(pairs: Mapping[str, np.ndarray], command: np.ndarray, scenario: Mapping[str, Any],
-                  accel: np.ndarray | float = 0.0) -> EnvelopeDecision:
+                  accel: np.ndarray | float = 0.0, can_clear: np.ndarray | bool = True) -> EnvelopeDecision:
     """The envelope's cap of ``command`` for every pair, with the scenario's vehicle and envelope settings.
 
-    ``accel``: the acceleration (m/s^2) the vehicle may be credited with to clear first (0: none).
+    ``accel``: the acceleration (m/s^2) the vehicle may be credited with to clear first (0: none);
+    ``can_clear``: False where a leader leaves no room beyond the zone: no clearing first there.
     """
     settings, vehicles = scenario["envelope"], scenario["vehicles"]
     distance, clear = zone(pairs, scenario)
-    low, high = band(pairs, scenario)
+    low, high = band(pairs)
     across = pairs["person_across"]
     reaction = scenario["decision_period_s"] if settings["reaction_s"] == "period" else settings["reaction_s"]
     return envelope(command, pairs["vehicle_desired"], distance, clear, pairs["vehicle_speed"], low - across, high - across,
@@ -58,7 +51,7 @@ def pair_envelope(pairs: Mapping[str, np.ndarray], command: np.ndarray, scenario
                     comfort_decel_mps2=vehicles["decel_mps2"], max_decel_mps2=vehicles["emergency_decel_mps2"],
                     reaction_s=reaction, stop_margin_m=settings["stop_margin_m"], assumption=settings["assumption"],
                     accel=accel, max_accel_mps2=vehicles["accel_mps2"],  # SUMO keeps to the vType's accel (speed mode bit 1)
-                    clear_speed=pairs["conflict_speed"])
+                    clear_speed=np.where(can_clear, pairs["conflict_speed"], 0.0))
 
 
 def reachable_speed(decided: EnvelopeDecision, speed: np.ndarray, scenario: Mapping[str, Any]) -> np.ndarray:
@@ -68,3 +61,23 @@ def reachable_speed(decided: EnvelopeDecision, speed: np.ndarray, scenario: Mapp
     vehicles, period = scenario["vehicles"], scenario["decision_period_s"]
     decel = np.where(decided.state == EMERGENCY, vehicles["emergency_decel_mps2"], vehicles["decel_mps2"])
     return np.maximum(decided.cap, speed - decel * period)
+
+
+def body_chord(pairs: Mapping[str, np.ndarray], length: float) -> tuple[np.ndarray, np.ndarray]:
+    """Each pair's vehicle body as SUMO checks collisions with it: the straight chord from its back (a
+    vehicle ``length`` behind its front along its path) to its front, as (angle in degrees clockwise
+    from north, chord length). Far from the crossing the heading at the front does as well."""
+    angle, chord = pairs["vehicle_angle"].astype(float), np.full(len(pairs["vehicle_angle"]), float(length))
+    distance = pairs["vehicle_distance"]
+    near = np.flatnonzero((distance < pairs["zone_before"] + length) & (distance > -(pairs["zone_after"] + 2 * length)))
+    front = np.asarray(pairs["vehicle_xy"], dtype=float).reshape(-1, 2)
+    by_path: dict[int, list[int]] = {}
+    for row, geometry in zip(near.tolist(), pairs["geometry"][near].tolist()):
+        by_path.setdefault(id(geometry), []).append(row)
+    for rows in by_path.values():
+        geometry = pairs["geometry"][rows[0]]
+        back, _ = points_at(geometry.path, geometry.path_stations, geometry.station - distance[rows] - length)
+        step = front[rows] - back
+        angle[rows] = np.degrees(np.arctan2(step[:, 0], step[:, 1]))
+        chord[rows] = np.hypot(step[:, 0], step[:, 1])
+    return angle, chord

@@ -47,7 +47,7 @@ def output_name(name: str, compressed: bool) -> str:
     return name + ".gz" if compressed else name
 
 
-def separation(pedestrian_xy: np.ndarray, front_xy: np.ndarray, angle_deg: np.ndarray, length: float, width: float,
+def separation(pedestrian_xy: np.ndarray, front_xy: np.ndarray, angle_deg: np.ndarray, length: np.ndarray | float, width: float,
                pedestrian_radius: float) -> np.ndarray:
     """Gap (m) between a pedestrian's disc and a vehicle's rectangle; negative when they overlap.
 

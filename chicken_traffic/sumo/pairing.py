@@ -15,17 +15,24 @@ import numpy as np
 import traci.constants as tc
 
 from chicken_traffic.sumo.conflicts import ConflictMap
+from chicken_traffic.sumo.geometry import CrossingPath, band_extent, zone_extent
 from chicken_traffic.sumo.scenario import Scenario
 
-PAIR_COLUMNS = ["vehicle", "person", "crossing", "vehicle_distance", "pedestrian_distance", "half_width",
+PAIR_COLUMNS = ["vehicle", "person", "crossing", "geometry", "vehicle_distance", "pedestrian_distance", "half_width",
                 "vehicle_speed", "vehicle_desired", "vehicle_xy", "vehicle_angle", "person_xy", "person_speed",
-                "person_along", "person_across", "person_walk", "crossing_from", "crossing_to", "conflict_speed"]
-"""``person_along``: the person's offset along the vehicle's path from the conflict point (m, positive
-ahead); ``person_across``: its offset across the vehicle's lane centre line, signed so that it walks
-toward positive values (negative before the centre line); ``person_walk``: its speed across the
-lane in that direction (m/s); ``crossing_from``, ``crossing_to``: the same offset of the crossing's
-ends, where it stepped on (negative) and where it steps off (positive); ``conflict_speed``: the
-speed limit of the vehicle's lane at the conflict point."""
+                "person_along", "person_across", "person_walk", "crossing_from", "crossing_to", "conflict_speed",
+                "zone_before", "zone_after", "band_low", "band_high"]
+"""``geometry``: the conflict's ``CrossingPath``; ``person_along``: the person's offset along the
+vehicle's path from the conflict point (m, positive ahead); ``person_across``: its place on the
+crossing, the arc length from the conflict point in the direction it walks (negative before it);
+``person_walk``: its speed in that direction (m/s); ``crossing_from``, ``crossing_to``: the same
+coordinate of the crossing's ends, where it stepped on (negative) and where it steps off (positive);
+``conflict_speed``: the speed limit of the vehicle's lane at the conflict point; ``zone_before``,
+``zone_after``: how far before and after the conflict point the vehicle's front is when its body
+first and last touches the crossing (``geometry.zone_extent``: ``after`` includes the body's
+length); ``band_low``, ``band_high``: the
+stretch of the crossing the vehicle's body sweeps, in the person's coordinate (``geometry.band_extent``)."""
+OBJECT_COLUMNS = frozenset({"vehicle", "person", "crossing", "geometry"})
 
 
 @dataclass
@@ -56,6 +63,18 @@ class PairFinder:
     def __init__(self, conflicts: ConflictMap, scenario: Scenario) -> None:
         self.conflicts, self.scenario = conflicts, scenario
         self.crossings = frozenset(conflicts.crossing_ids)
+        self._extents: dict[int, tuple[float, float, float, float]] = {}
+
+    def extents(self, geometry: CrossingPath) -> tuple[float, float, float, float]:
+        """(zone before, zone after, band low, band high) of a conflict for this scenario's bodies, the
+        band in the crossing's own direction; computed once per path and crossing."""
+        key = id(geometry)
+        if key not in self._extents:
+            vehicles, pedestrians = self.scenario["vehicles"], self.scenario["pedestrians"]
+            half, radius = vehicles["width_m"] / 2, pedestrians["width_m"] / 2
+            self._extents[key] = (*zone_extent(geometry, vehicles["length_m"], half, radius),
+                                  *band_extent(geometry, vehicles["length_m"], half, radius + self.scenario["envelope"]["band_margin_m"]))
+        return self._extents[key]
 
     def _person_crossings(self, person: Person, road: str, next_edge: str) -> tuple[str, ...]:
         """The crossing(s) a person is on or heading for next."""
@@ -125,19 +144,21 @@ class PairFinder:
                 ux, uy = conflict.direction
                 desired = min(r[allowed], fast)
                 (ax, ay), (bx, by) = self.conflicts.ends[conflict.crossing]
+                before, after, low, high = self.extents(conflict.geometry)
                 for person_id, xy, sin_heading, cos_heading, on_crossing, person_speed, (wx, wy) in people:
                     dx, dy = cx - xy[0], cy - xy[1]
                     gap = math.hypot(dx, dy)
                     if on_crossing and dx * sin_heading + dy * cos_heading < 0:
                         gap = -gap  # walking away from the conflict point: past it
                     if -behind_p <= gap <= lookahead_p:
-                        nx, ny = (-uy, ux) if ux * wy - uy * wx >= 0 else (uy, -ux)  # the lane's normal it walks along
-                        ends = sorted(((ax - cx) * nx + (ay - cy) * ny, (bx - cx) * nx + (by - cy) * ny))
-                        rows.append((vehicle_id, person_id, conflict.crossing, distance, gap, conflict.half_width,
-                                     r[speed_id], desired, r[position], r[angle_id], xy, person_speed,
-                                     -(ux * dx + uy * dy), -(dx * nx + dy * ny),
-                                     person_speed * (sin_heading * nx + cos_heading * ny), *ends, conflict.speed_limit))
+                        ends = sorted(((ax - cx) * wx + (ay - cy) * wy, (bx - cx) * wx + (by - cy) * wy))
+                        band = (low, high) if (bx - ax) * wx + (by - ay) * wy > 0 else (-high, -low)  # its way or the other
+                        rows.append((vehicle_id, person_id, conflict.crossing, conflict.geometry, distance, gap,
+                                     conflict.half_width, r[speed_id], desired, r[position], r[angle_id], xy, person_speed,
+                                     -(ux * dx + uy * dy), -(dx * wx + dy * wy),
+                                     person_speed * (sin_heading * wx + cos_heading * wy), *ends, conflict.speed_limit,
+                                     before, after, *band))
         if not rows:
             return {}
         columns = zip(*rows)
-        return {name: np.array(column, dtype=object if i < 3 else float) for i, (name, column) in enumerate(zip(PAIR_COLUMNS, columns))}
+        return {name: np.array(column, dtype=object if name in OBJECT_COLUMNS else float) for name, column in zip(PAIR_COLUMNS, columns)}

@@ -128,7 +128,7 @@ def _never_yield(pairs: Mapping[str, np.ndarray], multiplier: np.ndarray, scenar
 
 
 def _always_yield(pairs: Mapping[str, np.ndarray], multiplier: np.ndarray, scenario: Mapping[str, Any]) -> np.ndarray:
-    return yielding_speed(pairs["vehicle_desired"], pairs["vehicle_distance"] - pairs["half_width"],
+    return yielding_speed(pairs["vehicle_desired"], pairs["vehicle_distance"] - pairs["zone_before"],
                           scenario["vehicles"]["decel_mps2"], scenario["decision_period_s"])
 
 

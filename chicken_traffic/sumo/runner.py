@@ -27,7 +27,8 @@ import numpy as np
 
 from chicken_traffic.controller import FAST, SLOW, ChickenController, agent_controllers
 from chicken_traffic.errors import ChickenInputError
-from chicken_traffic.safety import BRAKE, COMMITTED, EMERGENCY, EnvelopeDecision, breaks_assumption, slowest_per_agent
+from chicken_traffic.safety import (BRAKE, COMMITTED, EMERGENCY, STANDING_SPEED_MPS, EnvelopeDecision, breaks_assumption,
+                                    slowest_per_agent)
 from chicken_traffic.sumo import backend, demand, envelope, metrics, policies
 from chicken_traffic.sumo.conflicts import ConflictMap, build_conflict_map
 from chicken_traffic.sumo.nets import resolve_net
@@ -40,6 +41,9 @@ PERSON_VARIABLES = [tc.VAR_ROAD_ID, tc.VAR_POSITION, tc.VAR_SPEED, tc.VAR_ANGLE,
 VEHICLE_VARIABLES = [tc.VAR_LANE_ID, tc.VAR_LANEPOSITION, tc.VAR_ROUTE_INDEX, tc.VAR_SPEED, tc.VAR_POSITION, tc.VAR_ANGLE,
                      tc.VAR_ALLOWED_SPEED]
 
+STUCK_SPEED_MPS = 1.0
+"""A leader slower than this is stuck (Autoware crosswalk's ``stuck_vehicle_velocity``): no entering
+a crossing it leaves no room beyond."""
 SHOWN_SLOW_FRACTION = 0.75
 """An agent that does not play chicken "shows" SLOW when slower than this share of its desired speed."""
 
@@ -94,6 +98,11 @@ class Run:
         self.persons: dict[str, Person] = {}
         self.controlled_ids: set[str] = set()
         self.sumo_collisions: set[tuple[str, str]] = set()
+        """Every (vehicle, person) pair SUMO has reported in contact."""
+        self._new_contacts: list[tuple[str, str]] = []
+        """Pairs SUMO reported in contact for the first time since the last decision step."""
+        self.untracked_contacts = 0
+        """SUMO contacts with no tracked interaction to hold them (counted as the vehicle's fault)."""
         self.vehicle_collisions: set[tuple[str, str]] = set()
         self.departed = {"vehicles": 0, "pedestrians": 0}
         self.agent_counts: list[int] = []
@@ -105,7 +114,8 @@ class Run:
         """Vehicles whose speed the policy sets (SUMO's own driving is switched off for them), and their speed mode."""
         self._slowed: dict[str, float] = {}
         """Chicken pedestrians walking below FAST, and at what speed."""
-        self._present_vehicles: Any = {}
+        self._vehicle_results: dict[str, dict[int, Any]] = {}
+        """This decision step's vehicle subscriptions: the vehicles present, and their state."""
         self._standing_since: dict[str, float] = {}
         """Paired vehicles standing still, and since when (simulated s)."""
 
@@ -181,21 +191,28 @@ class Run:
         if not self.enveloped:
             return command, None
         target = np.where(game, command, pairs["vehicle_desired"])
-        decided = envelope.pair_envelope(pairs, target, self.scenario, self._acceleration_credit(sim, pairs, controlled))
+        credit, can_clear = self._leader_room(sim, pairs, controlled)
+        decided = envelope.pair_envelope(pairs, target, self.scenario, credit, can_clear)
         reachable = envelope.reachable_speed(decided, pairs["vehicle_speed"], self.scenario)
         return np.where(controlled, reachable, np.nan), decided
 
-    def _acceleration_credit(self, sim: Any, pairs: dict[str, np.ndarray], controlled: np.ndarray) -> np.ndarray:
-        """The acceleration (m/s^2) each pair's vehicle may count on to clear first: its own, unless
-        a leader is within the zone plus ``envelope.leader_gap_m`` (a queue holds it back)."""
+    def _leader_room(self, sim: Any, pairs: dict[str, np.ndarray], controlled: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """For each pair: the acceleration (m/s^2) its vehicle may count on to clear first (its own,
+        unless a leader is within the zone plus ``envelope.leader_gap_m``: a queue holds it back), and
+        whether it can clear the zone at all: not behind a stuck leader (slower than
+        :data:`STUCK_SPEED_MPS`, as Autoware's crosswalk module) that leaves no room beyond the zone,
+        where a car would come to stand on the crossing."""
         distance, clear = envelope.zone(pairs, self.scenario)
-        needed = distance + clear + self.scenario["envelope"]["leader_gap_m"]
-        gaps: dict[str, float] = {}
+        needed = distance + clear
+        leaders: dict[str, tuple[float, float]] = {}
         for vehicle_id in set(pairs["vehicle"][controlled].tolist()):
-            leader = sim.vehicle.getLeader(vehicle_id, float(needed.max()))
-            gaps[vehicle_id] = leader[1] if leader and leader[0] else np.inf  # no leader: None or ("", -1)
-        gap = np.array([gaps.get(v, 0.0) for v in pairs["vehicle"].tolist()])
-        return np.where(gap > needed, self.scenario["vehicles"]["accel_mps2"], 0.0)
+            leader = sim.vehicle.getLeader(vehicle_id, float(needed.max()) + self.scenario["envelope"]["leader_gap_m"])
+            if leader and leader[0]:  # no leader: None or ("", -1)
+                state = self._vehicle_results.get(leader[0])
+                leaders[vehicle_id] = (leader[1], state[tc.VAR_SPEED] if state else 0.0)
+        gap, speed = (np.array([leaders.get(v, (np.inf, np.inf))[k] for v in pairs["vehicle"].tolist()]) for k in (0, 1))
+        credit = np.where(gap > needed + self.scenario["envelope"]["leader_gap_m"], self.scenario["vehicles"]["accel_mps2"], 0.0)
+        return credit, (gap >= needed) | (speed >= STUCK_SPEED_MPS)
 
     def _command_vehicles(self, sim: Any, pairs: dict[str, np.ndarray], command: np.ndarray, decided: EnvelopeDecision | None) -> None:
         """Each vehicle takes the slowest of its pairs' commands (``safety.slowest_per_agent``: under the
@@ -213,7 +230,7 @@ class Run:
             sim.vehicle.setSpeed(vehicle_id, speed)
         for vehicle_id in [v for v in self._commanded if v not in per_vehicle]:  # no conflict ahead: SUMO drives again
             del self._commanded[vehicle_id]
-            if vehicle_id in self._present_vehicles:
+            if vehicle_id in self._vehicle_results:
                 sim.vehicle.setSpeed(vehicle_id, -1)
                 sim.vehicle.setSpeedMode(vehicle_id, policies.SPEED_MODE_SUMO)
 
@@ -262,12 +279,13 @@ class Run:
     def _decide(self, sim: Any, now: float, recorder: metrics.Recorder) -> None:
         vehicle_results = sim.vehicle.getAllSubscriptionResults()
         person_results = self._people_near_crossings(sim)
-        self._present_vehicles = vehicle_results.keys()
+        self._vehicle_results = vehicle_results
         pairs = self.pair_finder.pairs(vehicle_results, person_results, self.vehicles, self.persons) if vehicle_results and person_results else {}
         if not pairs:
             self._standing_since = {}
             self._command_vehicles(sim, {"vehicle": np.zeros(0, object), "crossing": np.zeros(0, object)}, np.zeros(0), None)
             self._pedestrian_commands(sim, {"person": np.zeros(0, object)}, np.zeros(0, bool), None)
+            self._attribute_contacts([], [], [])
             self._close_missing(set(), now, recorder)
             return
         if self.vehicle_policy.needs_standing_time:
@@ -289,8 +307,9 @@ class Run:
     def _record(self, pairs, live, vd, pd, vehicle_command, pedestrian_command, judged: EnvelopeDecision, enveloped: bool,
                 now: float, recorder: metrics.Recorder) -> None:
         sc = self.scenario
-        gap = metrics.separation(np.stack(pairs["person_xy"]), np.stack(pairs["vehicle_xy"]), pairs["vehicle_angle"],
-                                 sc["vehicles"]["length_m"], sc["vehicles"]["width_m"], sc["pedestrians"]["width_m"] / 2)
+        angle, chord = envelope.body_chord(pairs, sc["vehicles"]["length_m"])
+        gap = metrics.separation(np.stack(pairs["person_xy"]), np.stack(pairs["vehicle_xy"]), angle, chord,
+                                 sc["vehicles"]["width_m"], sc["pedestrians"]["width_m"] / 2)
         dv, dp = pairs["vehicle_distance"], pairs["pedestrian_distance"]
         near = metrics.near_miss(dv, dp, pairs["vehicle_speed"], pairs["person_speed"], sc["decision_period_s"],
                                  sc["vehicles"]["length_m"], sc["vehicles"]["width_m"], sc["pedestrians"]["width_m"] / 2)
@@ -306,26 +325,34 @@ class Run:
         vehicle_speed, person_speed = pairs["vehicle_speed"].tolist(), pairs["person_speed"].tolist()
         states, can_stop = judged.state.tolist(), judged.can_stop.tolist()
         across, walk = pairs["person_across"].tolist(), pairs["person_walk"].tolist()
-        low, high = (edge.tolist() for edge in envelope.band(pairs, sc))
+        low, high = (edge.tolist() for edge in envelope.band(pairs))
         fast, assumption = sc["pedestrians"]["speed_mps"], sc["envelope"]["assumption"]
         numbers = [vd.vehicle_boxes.tolist(), vd.pedestrian_boxes.tolist(), vd.game_boxes.tolist(), vd.reason.tolist(),
                    # each agent's own yield probability: they differ between the two games with beliefs = "own"
                    _texts(vd.vehicle_yield_prob), _texts(pd.pedestrian_yield_prob), _texts(vehicle_command), _texts(pedestrian_command)]
         time_text = f"{now:g}"
+        distance, clear = envelope.zone(pairs, sc)
+        # a pair first met past the conflict point is an interaction while the vehicle's body is still on
+        # the crossing ahead of the person (people walk into a car standing there)
+        tracked = (live | ((distance + clear > 0) & (pairs["person_across"] < envelope.band(pairs)[1]))).tolist()
+        keys = list(zip(pairs["vehicle"].tolist(), pairs["person"].tolist(), pairs["crossing"].tolist()))
+        standing_in_zone = ((distance < 0) & (distance + clear > 0) & (pairs["vehicle_speed"] < STANDING_SPEED_MPS)).tolist()
+        reported_at = self._attribute_contacts(keys, [t or k in recorder.open for t, k in zip(tracked, keys)], gap_list)
         seen = set()
-        for i, key in enumerate(zip(pairs["vehicle"].tolist(), pairs["person"].tolist(), pairs["crossing"].tolist())):
-            if key not in recorder.open and not live_list[i]:
-                continue  # first met already past the conflict: not an interaction
+        for i, key in enumerate(keys):
+            if key not in recorder.open and not tracked[i]:
+                continue  # first met with both past the conflict: not an interaction
             seen.add(key)
             record = recorder.interaction(key, now, bool(controlled[i]))
             record.min_separation_m = min(record.min_separation_m, gap_list[i])
             record.vehicle_min_speed_mps = min(record.vehicle_min_speed_mps, vehicle_speed[i])
             record.pedestrian_min_speed_mps = min(record.pedestrian_min_speed_mps, person_speed[i])
             record.near_miss |= near_list[i]
-            overlap, reported = gap_list[i] < 0, key[:2] in self.sumo_collisions
+            overlap, reported = gap_list[i] < 0, i in reported_at
             # what the person did before any contact (after it, it is pushed about): did it keep to the assumption?
             if not (record.collision or overlap or reported or record.pedestrian_broke_assumption) and record.last_across == record.last_across:
-                if breaks_assumption(across[i], walk[i], record.last_across, record.last_walk, low[i], high[i], fast, assumption):
+                if breaks_assumption(across[i], walk[i], record.last_across, record.last_walk, low[i], high[i], fast, assumption,
+                                     standing_in_zone[i]):
                     record.pedestrian_broke_assumption, record.vehicle_could_stop_then = True, can_stop[i]
             record.last_across, record.last_walk = across[i], walk[i]
             record.collision_geometric |= overlap
@@ -357,6 +384,20 @@ class Run:
                                 "pedestrian_action": pedestrian_action[i]}
         self._close_missing(seen, now, recorder)
 
+    def _attribute_contacts(self, keys: list[tuple[str, str, str]], recorded: list[bool], gaps: list[float]) -> set[int]:
+        """The pair indices that hold SUMO's new contacts: of a (vehicle, person) pair met at several
+        crossings, the one where they are closest. A contact no recorded pair holds is counted apart."""
+        if not self._new_contacts:
+            return set()
+        closest: dict[tuple[str, str], int] = {}
+        for i, key in enumerate(keys):
+            contact = key[:2]
+            if recorded[i] and contact in self._new_contacts and (contact not in closest or gaps[i] < gaps[closest[contact]]):
+                closest[contact] = i
+        self.untracked_contacts += len(set(self._new_contacts) - closest.keys())
+        self._new_contacts = []
+        return set(closest.values())
+
     def _close_missing(self, seen: set, now: float, recorder: metrics.Recorder) -> None:
         for key in [k for k in recorder.open if k not in seen]:
             recorder.close(key, now)
@@ -380,7 +421,10 @@ class Run:
                 self._on_departures(sim, sim.simulation.getSubscriptionResults())
                 for collision in sim.simulation.getCollisions():
                     if collision.type in ("crossing", "walkingarea", "sharedLane") or collision.victim in self.persons:
-                        self.sumo_collisions.add((collision.collider, collision.victim))
+                        contact = (collision.collider, collision.victim)
+                        if contact not in self.sumo_collisions:
+                            self.sumo_collisions.add(contact)
+                            self._new_contacts.append(contact)
                     else:
                         self.vehicle_collisions.add((collision.collider, collision.victim))
                 if step % every == 0:
@@ -422,11 +466,13 @@ class Run:
             "mean_agents": round(float(np.mean(self.agent_counts)), 1) if self.agent_counts else 0.0,
             **delays,
             "interactions": recorder.finished["interactions"], "games_played": recorder.finished["games_played"],
-            "near_misses": recorder.finished["near_misses"], "collisions": recorder.finished["collisions"],
-            "collisions_sumo": recorder.finished["collisions_sumo"],
+            # SUMO's contacts outside every recorded interaction count too, as the vehicle's fault (nothing shows otherwise)
+            "near_misses": recorder.finished["near_misses"], "collisions": recorder.finished["collisions"] + self.untracked_contacts,
+            "collisions_sumo": recorder.finished["collisions_sumo"] + self.untracked_contacts,
             "collisions_geometric": recorder.finished["collisions_geometric"],
-            "collisions_vehicle_at_fault": recorder.finished["collisions_vehicle_at_fault"],
+            "collisions_vehicle_at_fault": recorder.finished["collisions_vehicle_at_fault"] + self.untracked_contacts,
             "collisions_pedestrian_caused": recorder.finished["collisions_pedestrian_caused"],
+            "collisions_untracked": self.untracked_contacts,
             "emergency_stops": recorder.finished["emergency_stops"], "envelope_brakes": recorder.finished["envelope_brakes"],
             "safety": self.scenario["safety"] if self.enveloped else "none",
             "vehicle_vehicle_collisions": len(self.vehicle_collisions), "sumo_version": backend.version(),

@@ -1,0 +1,92 @@
+"""Where a vehicle body overlaps a crossing, along each path: hand-worked straight and slanted cases."""
+
+import math
+
+import numpy as np
+import pytest
+
+from chicken_traffic.sumo.geometry import CrossingPath, arc_lengths, band_extent, points_at, segment_distance, zone_extent
+
+W, R, H, L = 2.0, 0.24, 0.9, 4.5  # the crossing's half width, a person's radius, half a car's width, its length
+
+
+def crossing_at(angle_deg: float) -> CrossingPath:
+    """A 40 m straight path east along y = 0 through the origin; a 30 m crossing through the origin at
+    ``angle_deg`` to the path (90: square to it); the conflict point 20 m along the path."""
+    a = math.radians(angle_deg)
+    path = np.array([[-20.0, 0.0], [20.0, 0.0]])
+    crossing = np.array([[-15 * math.cos(a), -15 * math.sin(a)], [15 * math.cos(a), 15 * math.sin(a)]])
+    return CrossingPath(path, crossing, W, 20.0)
+
+
+def test_square_to_the_road_the_zone_is_the_crossings_width_and_the_band_the_cars():
+    # the front touches W + R before the centre line; the back leaves W + R after it, a car length later
+    assert zone_extent(crossing_at(90), L, H, R) == pytest.approx((W + R, W + R + L), abs=2e-3)
+    assert band_extent(crossing_at(90), L, H, R + 0.7) == pytest.approx((-(H + R + 0.7), H + R + 0.7), abs=2e-3)
+
+
+def test_at_a_slant_both_stretch_as_the_trigonometry_says():
+    # path at 45 degrees to the crossing: the front cross-section (H each side) first comes within W + R
+    # of the crossing's centre line at |s| sin 45 - H cos 45 = W + R, so |s| = (W + R) / sin 45 + H
+    # (the back corner leaves as far beyond it, a car length later)
+    zone = (W + R) / math.sin(math.pi / 4) + H
+    assert zone_extent(crossing_at(45), L, H, R) == pytest.approx((zone, zone + L), abs=2e-3)
+    # a crossing cross-section (W each side) at t comes within the reach of the body's side (H off the
+    # path) at |t| sin 45 - W cos 45 - H
+    reach = R + 0.7
+    band = (reach + H + W * math.cos(math.pi / 4)) / math.sin(math.pi / 4)
+    assert band_extent(crossing_at(45), L, H, reach) == pytest.approx((-band, band), abs=2e-3)
+
+
+def _brute_force_band(path: np.ndarray, crossing: np.ndarray, reach: float) -> tuple[float, float]:
+    """The band by a second method: every body position 2 cm apart, every point of the crossing on a 2 cm
+    grid, the point-to-rectangle gap in the body's own axes (as ``metrics.separation`` measures it)."""
+    stations = arc_lengths(path)
+    fronts = np.arange(0.0, stations[-1], 0.02)
+    front, _ = points_at(path, stations, fronts)
+    back, _ = points_at(path, stations, fronts - L)
+    axis = (front - back) / np.hypot(*(front - back).T)[:, None]
+    start, end = crossing
+    along_crossing = (end - start) / np.hypot(*(end - start))
+    across_crossing = np.array([-along_crossing[1], along_crossing[0]])
+    swept = []
+    for t in np.arange(0.0, np.hypot(*(end - start)), 0.02):
+        points = start + t * along_crossing + np.arange(-W, W + 1e-9, 0.02)[:, None] * across_crossing
+        offset = points[:, None] - front[None]
+        ahead = np.sum(offset * axis[None], axis=-1)
+        side = offset[..., 0] * axis[None, :, 1] - offset[..., 1] * axis[None, :, 0]
+        gap = np.hypot(np.maximum(ahead, 0) + np.maximum(-L - ahead, 0), np.maximum(np.abs(side) - H, 0))
+        if (gap <= reach).any():
+            swept.append(t)
+    return min(swept), max(swept)
+
+
+def test_on_a_turn_the_band_is_where_the_turning_body_sweeps():
+    # a tight right turn (a quarter circle of radius 6 m) onto an exit road with a crossing 1 m after it
+    arc = [(6 * math.sin(a), 6 * math.cos(a) - 6) for a in np.linspace(0, math.pi / 2, 60)]
+    path = np.array([(-20.0, 0.0), *arc, (6.0, -26.0)])
+    crossing = np.array([[0.0, -7.0], [12.0, -7.0]])
+    geometry = CrossingPath(path, crossing, W, float(arc_lengths(path)[60] + 1.0))
+    low, high = band_extent(geometry, L, H, R + 0.7)
+    first, last = _brute_force_band(path, crossing, R + 0.7)
+    assert (low, high) == pytest.approx((first - 6.0, last - 6.0), abs=0.05)  # the conflict point is at x = 6
+    assert -low > H + R + 0.7 + 0.3  # the body's inner side sweeps further in than its half width from the path
+
+
+def test_the_band_stops_at_the_crossings_ends():
+    short = CrossingPath(np.array([[-20.0, 0.0], [20.0, 0.0]]), np.array([[0.0, -1.0], [0.0, 6.0]]), W, 20.0)
+    low, high = band_extent(short, L, H, R + 0.7)
+    assert (low, high) == pytest.approx((-1.0, 1.84), abs=2e-3)  # the crossing begins 1 m before the lane's centre
+
+
+def test_segment_distance_is_zero_across_and_the_gap_between_ends_otherwise():
+    o = np.array([0.0, 0.0])
+    assert segment_distance(o, np.array([2.0, 0.0]), np.array([1.0, -1.0]), np.array([1.0, 1.0])) == 0.0
+    assert segment_distance(o, np.array([2.0, 0.0]), np.array([3.0, 4.0]), np.array([3.0, 9.0])) == pytest.approx(math.hypot(1, 4))
+
+
+def test_points_beyond_a_polyline_continue_straight():
+    line = np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 4.0]])
+    points, direction = points_at(line, arc_lengths(line), np.array([-1.0, 4.0, 9.0]))
+    assert points == pytest.approx(np.array([[-1.0, 0.0], [3.0, 1.0], [3.0, 6.0]]))
+    assert direction == pytest.approx(np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 1.0]]))
