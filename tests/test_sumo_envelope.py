@@ -40,14 +40,12 @@ def test_a_person_on_the_zebra_is_placed_against_each_lane():
     # eastbound: 11.5 m to go; the person 1 m south of the lane's centre line, 0.5 m east of the conflict point
     assert pairs["vehicle_distance"][east] == pytest.approx(251.5 - 240.0)
     assert (pairs["person_across"][east], pairs["person_along"][east]) == pytest.approx((-1.0, 0.5))
-    assert (pairs["crossing_from"][east], pairs["crossing_to"][east]) == pytest.approx((-1.6, 4.8))
     # westbound: 4.2 m south of that lane's centre line, and 0.5 m *behind* its conflict point
     assert (pairs["person_across"][west], pairs["person_along"][west]) == pytest.approx((-4.2, -0.5))
-    assert (pairs["crossing_from"][west], pairs["crossing_to"][west]) == pytest.approx((-4.8, 1.6))
     assert pairs["person_walk"][east] == pytest.approx(1.3) and pairs["person_walk"][west] == pytest.approx(1.3)
     # band: 0.9 (half the car) + 0.24 (the person's radius) + 0.7 (margin) each side, within the
     # crossing, which ends at the road's edges 1.6 m beyond each lane's centre line
-    low, high = envelope.band(pairs)  # measured by bisection to a millimetre
+    low, high = envelope.band(pairs)  # resampled to a millimetre
     assert (low[east], high[east]) == pytest.approx((-1.6, 1.84), abs=2e-3)
     assert (low[west], high[west]) == pytest.approx((-1.84, 1.6), abs=2e-3)
     distance, clear = envelope.zone(pairs, scenario)  # the whole 4 m crossing plus the radius, then the car

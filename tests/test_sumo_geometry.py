@@ -1,11 +1,15 @@
 """Where a vehicle body overlaps a crossing, along each path: hand-worked straight and slanted cases."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from chicken_traffic.sumo.conflicts import Conflict, ConflictMap
 from chicken_traffic.sumo.geometry import CrossingPath, arc_lengths, band_extent, points_at, segment_distance, zone_extent
+from chicken_traffic.sumo.pairing import PairFinder
+from chicken_traffic.sumo.scenario import load_scenario
 
 W, R, H, L = 2.0, 0.24, 0.9, 4.5  # the crossing's half width, a person's radius, half a car's width, its length
 
@@ -74,9 +78,10 @@ def test_on_a_turn_the_band_is_where_the_turning_body_sweeps():
 
 
 def test_the_band_stops_at_the_crossings_ends():
-    short = CrossingPath(np.array([[-20.0, 0.0], [20.0, 0.0]]), np.array([[0.0, -1.0], [0.0, 6.0]]), W, 20.0)
-    low, high = band_extent(short, L, H, R + 0.7)
-    assert (low, high) == pytest.approx((-1.0, 1.84), abs=2e-3)  # the crossing begins 1 m before the lane's centre
+    # the crossing begins 1 m before the lane's centre line: the band (1.84 m each side) is cut there
+    crossing = np.array([[0.0, -1.0], [0.0, 6.0]])
+    geometry = CrossingPath(np.array([[-20.0, 0.0], [20.0, 0.0]]), crossing, W, 20.0)
+    assert band_extent(geometry, L, H, R + 0.7) == pytest.approx((-1.0, H + R + 0.7), abs=2e-3)
 
 
 def test_segment_distance_is_zero_across_and_the_gap_between_ends_otherwise():
@@ -90,3 +95,23 @@ def test_points_beyond_a_polyline_continue_straight():
     points, direction = points_at(line, arc_lengths(line), np.array([-1.0, 4.0, 9.0]))
     assert points == pytest.approx(np.array([[-1.0, 0.0], [3.0, 1.0], [3.0, 6.0]]))
     assert direction == pytest.approx(np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 1.0]]))
+
+
+@pytest.mark.parametrize("apart, merged", [(9.9, True), (10.1, False)])
+def test_crossings_a_car_cannot_stand_between_are_one_zone(apart, merged):
+    """Two square 4 m crossings `apart` m along a straight path: a 4.5 m car's back leaves the first
+    2.24 + 4.5 m after its centre line, and it stops 1 m (the stop margin) before the second's zone,
+    2.24 m before that one's centre: it fits between them when apart >= 2.24 + 4.5 + 1 + 2.24 = 9.98 m."""
+    scenario = load_scenario(Path(__file__).resolve().parents[1] / "scenarios" / "crosswalk.toml")
+    path = np.array([[0.0, 0.0], [60.0, 0.0]])
+    first, second = (CrossingPath(path, np.array([[x, -5.0], [x, 5.0]]), W, x) for x in (20.0, 20.0 + apart))
+    conflicts = [Conflict(name, 0.0, (0.0, 0.0), W, geometry=g, on_path=(first, second))
+                 for name, g in (("c1", first), ("c2", second))]
+    finder = PairFinder(ConflictMap(), scenario)
+    (before_1, after_1, *_), (before_2, after_2, *_) = (finder.extents(c) for c in conflicts)
+    if merged:  # the first's zone runs to the second's end, the second's from the first's start
+        assert (before_1, after_1) == pytest.approx((W + R, apart + W + R + L), abs=3e-3)
+        assert (before_2, after_2) == pytest.approx((apart + W + R, W + R + L), abs=3e-3)
+    else:
+        assert (before_1, after_1) == pytest.approx((W + R, W + R + L), abs=3e-3)
+        assert (before_2, after_2) == pytest.approx((W + R, W + R + L), abs=3e-3)

@@ -36,6 +36,9 @@ class Conflict:
     """The speed limit of the lane the conflict point lies on (m/s): a turning vehicle slows to it."""
     geometry: CrossingPath | None = None
     """The whole path and the crossing as polylines (shared by a path's tables): where bodies overlap."""
+    on_path: tuple[CrossingPath, ...] = ()
+    """The geometries of every crossing on the same path, this one's included (a car that cannot stand
+    between two of them treats them as one zone)."""
 
 
 @dataclass
@@ -192,7 +195,8 @@ def _add_path(table: ConflictMap, lane, connection, net, node_crossings) -> None
     if not found:
         return
     found.sort(key=lambda item: item[0])
-    shifted = lambda shift: [replace(c, offset=c.offset - shift) for _, c in found]
+    on_path = tuple(c.geometry for _, c in found)
+    shifted = lambda shift: [replace(c, offset=c.offset - shift, on_path=on_path) for _, c in found]
     table.approach.setdefault((lane.getID(), connection.getTo().getID()), []).extend(shifted(0.0))
     for piece, start in zip(path[1:-1], starts[1:-1]):
         table.internal.setdefault(piece.getID(), []).extend(shifted(float(start)))

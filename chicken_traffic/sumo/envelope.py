@@ -3,12 +3,13 @@
 Geometry of a pair (``chicken_traffic.sumo.pairing`` columns, ``chicken_traffic.sumo.geometry``),
 along each one's own path, so that a car turning onto a crossing at a slant is measured as it drives:
 
-- the *band* is the stretch of the crossing the vehicle's body sweeps (its half width, the person's
-  radius and ``envelope.band_margin_m`` from its path), within the crossing's ends (beyond them a
-  person is on the footway, where no vehicle drives); the person's place in it is its arc length on
-  the crossing (``person_across``), not the straight-line distance to the conflict point;
+- the *band* is the stretch of the crossing the vehicle's body sweeps, with the person's radius and
+  ``envelope.band_margin_m`` to spare, within the crossing's ends; the person's place in it is its arc
+  length along the crossing's line (``person_across``), not the straight-line distance to the
+  conflict point;
 - the *conflict zone* on the vehicle's path is where its body overlaps the whole crossing (a person
-  may walk anywhere on its width) widened by the person's radius, until its back has left it.
+  may walk anywhere on its width) widened by the person's radius, until its back has left it; where
+  a car cannot stand between two crossings of its path, their zones are one (``PairFinder.extents``).
 """
 
 from __future__ import annotations
@@ -23,8 +24,8 @@ from chicken_traffic.sumo.geometry import points_at
 
 
 def band(pairs: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """The band's edges on the crossing, in each person's walking direction, within the crossing."""
-    return np.maximum(pairs["band_low"], pairs["crossing_from"]), np.minimum(pairs["band_high"], pairs["crossing_to"])
+    """The band's edges on the crossing, in each person's walking direction (``geometry.band_extent``)."""
+    return pairs["band_low"], pairs["band_high"]
 
 
 def zone(pairs: Mapping[str, np.ndarray], scenario: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:

@@ -141,9 +141,14 @@ def zone_extent(geometry: CrossingPath, length: float, half_width: float, reach:
 
 def band_extent(geometry: CrossingPath, length: float, half_width: float, reach: float) -> tuple[float, float]:
     """Where the vehicle's body sweeps the crossing, as arc lengths along the crossing from the conflict
-    point (negative toward its first point): the stations whose cross-section (the crossing's whole
-    width, so that it holds for a person anywhere on it) comes within ``reach`` (a person's radius and
-    a margin) of the body anywhere on its way across (:func:`zone_extent`, sampled every 0.25 m)."""
+    point (negative toward its first point), within the crossing's ends: the stations whose
+    cross-section (the crossing's whole width, so that it holds for a person anywhere on it) comes
+    within ``reach`` (a person's radius and a margin) of the body anywhere on its way across
+    (:func:`zone_extent`, sampled every 0.25 m).
+
+    Beyond the ends a person is on the footway or a corner's walking area. A tight turn's body can cut
+    a corner there, but counting the people who wait on it made cars brake on the crossing and stand
+    there for them (more contacts in SUMO, not fewer: measured on the grid)."""
     before, after = zone_extent(geometry, length, half_width, reach)
     fronts = np.arange(geometry.station - before, geometry.station + after + 0.25, 0.25)
     a, b = body_edges(geometry, fronts, length, half_width)

@@ -14,20 +14,18 @@ from dataclasses import dataclass, field
 import numpy as np
 import traci.constants as tc
 
-from chicken_traffic.sumo.conflicts import ConflictMap
+from chicken_traffic.sumo.conflicts import Conflict, ConflictMap
 from chicken_traffic.sumo.geometry import CrossingPath, band_extent, zone_extent
 from chicken_traffic.sumo.scenario import Scenario
 
 PAIR_COLUMNS = ["vehicle", "person", "crossing", "geometry", "vehicle_distance", "pedestrian_distance", "half_width",
                 "vehicle_speed", "vehicle_desired", "vehicle_xy", "vehicle_angle", "person_xy", "person_speed",
-                "person_along", "person_across", "person_walk", "crossing_from", "crossing_to", "conflict_speed",
+                "person_along", "person_across", "person_walk", "conflict_speed",
                 "zone_before", "zone_after", "band_low", "band_high"]
 """``geometry``: the conflict's ``CrossingPath``; ``person_along``: the person's offset along the
 vehicle's path from the conflict point (m, positive ahead); ``person_across``: its place on the
 crossing, the arc length from the conflict point in the direction it walks (negative before it);
-``person_walk``: its speed in that direction (m/s); ``crossing_from``, ``crossing_to``: the same
-coordinate of the crossing's ends, where it stepped on (negative) and where it steps off (positive);
-``conflict_speed``: the speed limit of the vehicle's lane at the conflict point; ``zone_before``,
+``person_walk``: its speed in that direction (m/s); ``conflict_speed``: the speed limit of the vehicle's lane at the conflict point; ``zone_before``,
 ``zone_after``: how far before and after the conflict point the vehicle's front is when its body
 first and last touches the crossing (``geometry.zone_extent``: ``after`` includes the body's
 length); ``band_low``, ``band_high``: the
@@ -64,16 +62,41 @@ class PairFinder:
         self.conflicts, self.scenario = conflicts, scenario
         self.crossings = frozenset(conflicts.crossing_ids)
         self._extents: dict[int, tuple[float, float, float, float]] = {}
+        self._zones: dict[int, tuple[float, float]] = {}
 
-    def extents(self, geometry: CrossingPath) -> tuple[float, float, float, float]:
+    def _zone(self, geometry: CrossingPath) -> tuple[float, float]:
+        """Arc lengths along the path where the vehicle's front is when its body first and last touches the crossing."""
+        key = id(geometry)
+        if key not in self._zones:
+            vehicles = self.scenario["vehicles"]
+            before, after = zone_extent(geometry, vehicles["length_m"], vehicles["width_m"] / 2, self.scenario["pedestrians"]["width_m"] / 2)
+            self._zones[key] = (geometry.station - before, geometry.station + after)
+        return self._zones[key]
+
+    def extents(self, conflict: Conflict) -> tuple[float, float, float, float]:
         """(zone before, zone after, band low, band high) of a conflict for this scenario's bodies, the
-        band in the crossing's own direction; computed once per path and crossing."""
+        band in the crossing's own direction; computed once per path and crossing.
+
+        Zones of crossings on the same path that a car cannot stand between (its back would not have
+        left one when its front stops ``envelope.stop_margin_m`` before the next) are one zone: a
+        right or left turn through a tight junction either clears both crossings or waits before the first.
+        """
+        geometry = conflict.geometry
         key = id(geometry)
         if key not in self._extents:
+            margin = self.scenario["envelope"]["stop_margin_m"]
+            start, end = self._zone(geometry)
+            others = [self._zone(other) for other in conflict.on_path]
+            while True:  # grow to a fixed point: a chain of such zones is one
+                joined = [(first, last) for first, last in others if first < end + margin and last > start - margin]
+                grown = (min([start, *(first for first, _ in joined)]), max([end, *(last for _, last in joined)]))
+                if grown == (start, end):
+                    break
+                start, end = grown
             vehicles, pedestrians = self.scenario["vehicles"], self.scenario["pedestrians"]
-            half, radius = vehicles["width_m"] / 2, pedestrians["width_m"] / 2
-            self._extents[key] = (*zone_extent(geometry, vehicles["length_m"], half, radius),
-                                  *band_extent(geometry, vehicles["length_m"], half, radius + self.scenario["envelope"]["band_margin_m"]))
+            band = band_extent(geometry, vehicles["length_m"], vehicles["width_m"] / 2,
+                               pedestrians["width_m"] / 2 + self.scenario["envelope"]["band_margin_m"])
+            self._extents[key] = (geometry.station - start, end - geometry.station, *band)
         return self._extents[key]
 
     def _person_crossings(self, person: Person, road: str, next_edge: str) -> tuple[str, ...]:
@@ -144,19 +167,18 @@ class PairFinder:
                 ux, uy = conflict.direction
                 desired = min(r[allowed], fast)
                 (ax, ay), (bx, by) = self.conflicts.ends[conflict.crossing]
-                before, after, low, high = self.extents(conflict.geometry)
+                before, after, low, high = self.extents(conflict)
                 for person_id, xy, sin_heading, cos_heading, on_crossing, person_speed, (wx, wy) in people:
                     dx, dy = cx - xy[0], cy - xy[1]
                     gap = math.hypot(dx, dy)
                     if on_crossing and dx * sin_heading + dy * cos_heading < 0:
                         gap = -gap  # walking away from the conflict point: past it
                     if -behind_p <= gap <= lookahead_p:
-                        ends = sorted(((ax - cx) * wx + (ay - cy) * wy, (bx - cx) * wx + (by - cy) * wy))
                         band = (low, high) if (bx - ax) * wx + (by - ay) * wy > 0 else (-high, -low)  # its way or the other
                         rows.append((vehicle_id, person_id, conflict.crossing, conflict.geometry, distance, gap,
                                      conflict.half_width, r[speed_id], desired, r[position], r[angle_id], xy, person_speed,
                                      -(ux * dx + uy * dy), -(dx * wx + dy * wy),
-                                     person_speed * (sin_heading * wx + cos_heading * wy), *ends, conflict.speed_limit,
+                                     person_speed * (sin_heading * wx + cos_heading * wy), conflict.speed_limit,
                                      before, after, *band))
         if not rows:
             return {}
