@@ -79,3 +79,13 @@ def test_groups_over_seeds_with_every_metric_and_its_interval():
     columns = comparison_columns(groups)
     assert all(f"{m}_ci95_low" in columns and f"{m}_ci95_high" in columns and m in columns for m in METRICS)
     assert {"runs", "seeds", "complete"} <= set(columns) and set(columns) <= set(chicken)
+
+
+def test_error_bars_are_never_negative_when_rounding_puts_a_mean_outside_its_interval():
+    from chicken_traffic.sumo.plots import _error_bars
+
+    # equal runs: the interval is the mean itself, computed along another path (0.1 + 0.2 != 0.3)
+    points = [{"d": 0.3, "d_ci95_low": 0.1 + 0.2, "d_ci95_high": 0.1 + 0.2},
+              {"d": 2.0, "d_ci95_low": 1.0, "d_ci95_high": 3.5},
+              {"d": 0.5, "d_ci95_low": -1.0, "d_ci95_high": float("nan")}]
+    assert _error_bars(points, "d") == [[0.0, 1.0, 0.5], [pytest.approx(5.6e-17, abs=1e-16), 1.5, 0.0]]

@@ -170,10 +170,11 @@ def _panels_against_demand(spec: SweepSpec, rows: list[dict[str, Any]], metrics:
 
 def _error_bars(points: list[dict[str, Any]], metric: str) -> list[list[float]]:
     """``[below, above]`` the means: the 95% interval as error bar lengths, cut at 0 below; 0 where
-    there is none (one seed), which draws no bar."""
+    there is none (one seed), which draws no bar, or where rounding puts the mean a hair outside its
+    interval (equal runs), which matplotlib refuses as a negative length."""
     below = [min(p[metric] - p[f"{metric}_ci95_low"], p[metric]) for p in points]
     above = [p[f"{metric}_ci95_high"] - p[metric] for p in points]
-    return [[value if math.isfinite(value) else 0.0 for value in side] for side in (below, above)]
+    return [[max(value, 0.0) if math.isfinite(value) else 0.0 for value in side] for side in (below, above)]
 
 
 def _pareto(spec: SweepSpec, rows: list[dict[str, Any]]):
