@@ -38,9 +38,9 @@ The pedestrian assumption (``assumption``):
 - ``"worst-case"`` (RSS-like): any pedestrian may head for the band at its FAST speed at once, from
   wherever it is, and may stop inside it: only (a) and (c) count.
 
-Under both, a pedestrian does not walk into a vehicle standing still in the conflict zone (as RSS, a
-car at a standstill is not blamed for a contact; in SUMO, people who ignore vehicles walk into cars
-held on a crossing by a queue or the junction's right of way, which real people walk round).
+Under both, a pedestrian does not walk into a vehicle standing still (as in RSS, a car at a standstill
+is not blamed for a contact; in SUMO, people who ignore vehicles walk into cars held on a crossing by
+a queue or the junction's right of way, which real people walk round): ``walked_into_standing_vehicle``.
 
 Kinematics (conservative for both SUMO's and a robot's timing): a command holds for the next
 reaction time; during it the vehicle covers at most ``max(v, command)`` per second; it clears the
@@ -216,23 +216,27 @@ def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: An
 
 
 def breaks_assumption(across: float, walk: float, last_across: float, last_walk: float, low: float, high: float,
-                      fast: float, assumption: str, vehicle_standing_in_zone: bool = False) -> bool:
+                      fast: float, assumption: str) -> bool:
     """Whether a person's step from (``last_across``, ``last_walk``) to (``across``, ``walk``) breaks the
     envelope's pedestrian assumption (see the module docstring), the band being (``low``, ``high``):
-    faster than FAST toward the band, or into the band while a vehicle stands still in the conflict
-    zone (``vehicle_standing_in_zone``: walking into a standing car, which RSS does not blame on the
-    car); with ``"walking"`` also slowing inside the band below ``min(last_walk, WALK_ON_FRACTION *
-    fast)``, or coming back into it from past it."""
+    faster than FAST toward the band; with ``"walking"`` also slowing inside the band below
+    ``min(last_walk, WALK_ON_FRACTION * fast)``, or coming back into it from past it."""
     if walk > fast + VIOLATION_TOLERANCE_MPS:
-        return True
-    inside = low <= across < high
-    if vehicle_standing_in_zone and inside and not low < last_across < high:  # from outside or its very edge
         return True
     if assumption != "walking":
         return False
+    inside = low <= across < high
     floor = min(last_walk, WALK_ON_FRACTION * fast)
     return (inside and last_walk >= STANDING_SPEED_MPS and walk < floor - VIOLATION_TOLERANCE_MPS) or (
         last_across >= high and across < high)
+
+
+def walked_into_standing_vehicle(vehicle_speed: float, last_vehicle_speed: float) -> bool:
+    """Whether a contact that begins now was the person walking into a vehicle at a standstill: the
+    vehicle stands (slower than ``STANDING_SPEED_MPS``) now and stood at the step before, so it did
+    not arrive onto the person. Under both assumptions that is the person's doing (RSS does not blame
+    a car at a standstill); NaN (no step before) is not standing."""
+    return vehicle_speed < STANDING_SPEED_MPS and last_vehicle_speed < STANDING_SPEED_MPS
 
 
 def clean_multiplier(value: Any) -> np.ndarray:

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from chicken_traffic.safety import (BRAKE, COMMITTED, EMERGENCY, FREE, KEEP_OPTION, clean_multiplier, envelope,
-                                    slowest_per_agent, stopping_distance, time_to_cover)
+                                    slowest_per_agent, stopping_distance, time_to_cover, walked_into_standing_vehicle)
 
 CAR = dict(period=0.5, comfort_decel_mps2=4.5, max_decel_mps2=9.0, stop_margin_m=1.0)
 FAST_CAR = 13.89
@@ -174,3 +174,14 @@ def test_clearing_first_counts_the_turns_speed_limit():
     # taken at 6.5 m/s it takes 3.2 s: not first, and 15 m out (c) holds at neither speed
     assert one(FAST_CAR, 15.0, FAST_CAR, 3.0, 5.3)[0] == FREE
     assert one(FAST_CAR, 15.0, FAST_CAR, 3.0, 5.3, clear_speed=6.5)[0] == EMERGENCY
+
+
+@pytest.mark.parametrize("speed, last_speed, walked_in", [
+    (0.0, 0.0, True),  # stood still before and at the contact: the person walked into it
+    (0.09, 0.05, True),  # creeping below the standing speed (0.1 m/s) counts as standing
+    (0.0, 2.0, False),  # it was moving a step before: it arrived onto the person
+    (0.5, 0.0, False),  # moving at the contact
+    (0.0, float("nan"), False),  # no step before: nothing shows it stood
+])
+def test_a_contact_with_a_car_at_a_standstill_is_the_persons(speed, last_speed, walked_in):
+    assert walked_into_standing_vehicle(speed, last_speed) is walked_in

@@ -65,18 +65,6 @@ def test_what_breaks_the_walking_assumption(step, broken):
     assert breaks_assumption(across, walk, last_across, last_walk, -1.84, 1.84, 1.3, "walking") is broken
 
 
-@pytest.mark.parametrize("last_across, across, broken", [
-    (-2.0, -1.0, True),  # steps into the band while a car stands in the zone
-    (-1.84, -1.5, True),  # from the band's very edge, where SUMO's walkers wait before a standing car
-    (-1.0, -0.5, False),  # was in the band before the car stood: walking on across it is kept to
-    (-3.0, -2.0, False),  # still before the band
-])
-def test_walking_into_a_car_standing_in_the_zone_breaks_either_assumption(last_across, across, broken):
-    for assumption in ("walking", "worst-case"):
-        assert breaks_assumption(across, 1.3, last_across, 1.3, -1.84, 1.84, 1.3, assumption, True) is broken
-        assert not breaks_assumption(across, 1.3, last_across, 1.3, -1.84, 1.84, 1.3, assumption, False)
-
-
 def test_every_contact_in_sumos_output_is_counted_once(tmp_path):
     """The pure game collides: the summary's SUMO count equals the distinct (vehicle, person) pairs of
     SUMO's own collision output, each held by one interaction or counted as untracked."""

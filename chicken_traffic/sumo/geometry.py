@@ -148,7 +148,8 @@ def band_extent(geometry: CrossingPath, length: float, half_width: float, reach:
 
     Beyond the ends a person is on the footway or a corner's walking area. A tight turn's body can cut
     a corner there, but counting the people who wait on it made cars brake on the crossing and stand
-    there for them (more contacts in SUMO, not fewer: measured on the grid)."""
+    there for them: on the grid (seeds 0-5) it halved the contacts at the vehicle's fault (8.3 to 4.0
+    a run) and tripled SUMO's contacts (18 to 53), people walking into the standing cars."""
     before, after = zone_extent(geometry, length, half_width, reach)
     fronts = np.arange(geometry.station - before, geometry.station + after + 0.25, 0.25)
     a, b = body_edges(geometry, fronts, length, half_width)

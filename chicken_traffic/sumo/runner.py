@@ -27,8 +27,8 @@ import numpy as np
 
 from chicken_traffic.controller import FAST, SLOW, ChickenController, agent_controllers
 from chicken_traffic.errors import ChickenInputError
-from chicken_traffic.safety import (BRAKE, COMMITTED, EMERGENCY, STANDING_SPEED_MPS, EnvelopeDecision, breaks_assumption,
-                                    slowest_per_agent)
+from chicken_traffic.safety import (BRAKE, COMMITTED, EMERGENCY, EnvelopeDecision, breaks_assumption, slowest_per_agent,
+                                    walked_into_standing_vehicle)
 from chicken_traffic.sumo import backend, demand, envelope, metrics, policies
 from chicken_traffic.sumo.conflicts import ConflictMap, build_conflict_map
 from chicken_traffic.sumo.nets import resolve_net
@@ -116,6 +116,8 @@ class Run:
         """Chicken pedestrians walking below FAST, and at what speed."""
         self._vehicle_results: dict[str, dict[int, Any]] = {}
         """This decision step's vehicle subscriptions: the vehicles present, and their state."""
+        self._last_speeds: dict[str, float] = {}
+        """The paired vehicles' speeds (m/s) at the last decision step (did a car in contact stand already?)."""
         self._standing_since: dict[str, float] = {}
         """Paired vehicles standing still, and since when (simulated s)."""
 
@@ -286,6 +288,7 @@ class Run:
             self._command_vehicles(sim, {"vehicle": np.zeros(0, object), "crossing": np.zeros(0, object)}, np.zeros(0), None)
             self._pedestrian_commands(sim, {"person": np.zeros(0, object)}, np.zeros(0, bool), None)
             self._attribute_contacts([], [], [])
+            self._last_speeds = {}
             self._close_missing(set(), now, recorder)
             return
         if self.vehicle_policy.needs_standing_time:
@@ -336,7 +339,6 @@ class Run:
         # the crossing ahead of the person (people walk into a car standing there)
         tracked = (live | ((distance + clear > 0) & (pairs["person_across"] < envelope.band(pairs)[1]))).tolist()
         keys = list(zip(pairs["vehicle"].tolist(), pairs["person"].tolist(), pairs["crossing"].tolist()))
-        standing_in_zone = ((distance < 0) & (distance + clear > 0) & (pairs["vehicle_speed"] < STANDING_SPEED_MPS)).tolist()
         reported_at = self._attribute_contacts(keys, [t or k in recorder.open for t, k in zip(tracked, keys)], gap_list)
         seen = set()
         for i, key in enumerate(keys):
@@ -351,9 +353,11 @@ class Run:
             overlap, reported = gap_list[i] < 0, i in reported_at
             # what the person did before any contact (after it, it is pushed about): did it keep to the assumption?
             if not (record.collision or overlap or reported or record.pedestrian_broke_assumption) and record.last_across == record.last_across:
-                if breaks_assumption(across[i], walk[i], record.last_across, record.last_walk, low[i], high[i], fast, assumption,
-                                     standing_in_zone[i]):
+                if breaks_assumption(across[i], walk[i], record.last_across, record.last_walk, low[i], high[i], fast, assumption):
                     record.pedestrian_broke_assumption, record.vehicle_could_stop_then = True, can_stop[i]
+            if (overlap or reported) and not (record.collision or record.pedestrian_broke_assumption) and \
+                    walked_into_standing_vehicle(vehicle_speed[i], self._last_speeds.get(key[0], np.nan)):
+                record.pedestrian_broke_assumption, record.vehicle_could_stop_then = True, False
             record.last_across, record.last_walk = across[i], walk[i]
             record.collision_geometric |= overlap
             record.collision_sumo |= reported
@@ -383,6 +387,7 @@ class Run:
                                 "pedestrian_yield_prob": p_prob, "vehicle_action": vehicle_action[i],
                                 "pedestrian_action": pedestrian_action[i]}
         self._close_missing(seen, now, recorder)
+        self._last_speeds = dict(zip(pairs["vehicle"].tolist(), vehicle_speed))
 
     def _attribute_contacts(self, keys: list[tuple[str, str, str]], recorded: list[bool], gaps: list[float]) -> set[int]:
         """The pair indices that hold SUMO's new contacts: of a (vehicle, person) pair met at several
