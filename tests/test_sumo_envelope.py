@@ -52,6 +52,24 @@ def test_a_person_on_the_zebra_is_placed_against_each_lane():
     assert distance[east] == pytest.approx(11.5 - 2.24, abs=2e-3) and clear == pytest.approx(4.48 + 4.5, abs=4e-3)
 
 
+def test_behind_a_stuck_leader_a_car_keeps_the_option_instead_of_clearing_first():
+    """A car 30 m before the zebra at 13.89 m/s, a person 6.64 m short of the band (which begins where the
+    crossing does, 3.2 m south of the road's centre): the car clears first in (27.76 + 8.98) / 13.89 =
+    2.6 s, before the person can arrive (5.1 s at 1.3 m/s); behind a stuck leader that
+    leaves no room beyond the zone it may not count on that, and keeps the option to stop instead
+    (it can: 30 - 2.24 - 1 m ahead against 6.9 + 10.7 m to stop at 9 m/s^2 after half a second)."""
+    scenario = load_scenario(SCENARIOS / "crosswalk.toml")
+    finder = PairFinder(build_conflict_map(resolve_net("crosswalk")), scenario)
+    car = {tc.VAR_LANE_ID: "WC_0", tc.VAR_LANEPOSITION: 251.5 - 30.0, tc.VAR_ROUTE_INDEX: 0, tc.VAR_SPEED: 13.89,
+           tc.VAR_POSITION: (-28.5, -1.6), tc.VAR_ANGLE: 90.0, tc.VAR_ALLOWED_SPEED: 13.89}
+    person = {tc.VAR_ROAD_ID: ":C_w1", tc.VAR_POSITION: (1.5, -9.84), tc.VAR_SPEED: 1.3, tc.VAR_ANGLE: 0.0,
+              tc.VAR_NEXT_EDGE: ":C_c0"}
+    pairs = finder.pairs({"car": car}, {"p": person}, {"car": Vehicle(("WC", "CE"), True)}, {"p": Person(("SC", "CN"))})
+    command = pairs["vehicle_desired"]
+    assert envelope.pair_envelope(pairs, command, scenario).state.tolist() == ["free"]
+    assert envelope.pair_envelope(pairs, command, scenario, can_clear=np.array([False])).state.tolist() == ["keep-option"]
+
+
 @pytest.mark.parametrize("step, broken", [
     ((0.0, 1.3, -0.65, 1.3), False),  # walking across at FAST
     ((0.0, 0.65, -0.65, 1.3), False),  # slowing to SLOW (half of FAST) in the band is allowed
