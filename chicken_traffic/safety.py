@@ -135,7 +135,7 @@ def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: An
              period: float, comfort_decel_mps2: float = 4.5, max_decel_mps2: float = 9.0,
              reaction_s: float | None = None, stop_margin_m: float = 1.0, standing_speed_mps: float = STANDING_SPEED_MPS,
              assumption: str = "walking", walk_on_fraction: float = WALK_ON_FRACTION, accel: Any = 0.0,
-             max_accel_mps2: float = math.inf, clear_speed: Any = math.inf) -> EnvelopeDecision:
+             max_accel_mps2: float = math.inf, clear_speed: Any = math.inf, pedestrian_reach: Any = None) -> EnvelopeDecision:
     """Cap the game's ``command`` (m/s), itself at most ``desired`` (the speed the game modulates),
     for each pair (see the module docstring for the rule).
 
@@ -147,6 +147,9 @@ def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: An
     ``max_accel_mps2``: the most the vehicle can accelerate (a physical bound: how soon it can
     arrive; infinite by default, the conservative choice). ``clear_speed``: the most the vehicle will
     drive through the zone whatever it is commanded (a turn's speed limit), for clearing first.
+    ``pedestrian_reach``: the pedestrian's distance to where the vehicle's body first reaches its path,
+    where that lies before the band (a corner that a turning body cuts); it counts for clearing first
+    only: the vehicle does not count on clearing before the pedestrian gets there (default: the band).
     """
     if assumption not in ASSUMPTIONS:
         raise ValueError(f"assumption must be one of {', '.join(ASSUMPTIONS)}, got {assumption!r}")
@@ -156,6 +159,7 @@ def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: An
         command, desired, vehicle_distance, clear_length, vehicle_speed, pedestrian_near, pedestrian_far,
         pedestrian_speed, pedestrian_fast_speed, accel, clear_speed)))
     command, desired, d, clear, v, near, far, walk, fast, accel, clear_speed = (np.array(a) for a in arrays)
+    reach = near if pedestrian_reach is None else np.broadcast_to(np.asarray(pedestrian_reach, dtype=float), near.shape)
     reaction = period if reaction_s is None else reaction_s
     desired = np.where(np.isfinite(desired) & (desired >= 0), np.minimum(desired, SPEED_LIMIT), 0.0)
     command = np.where(np.isfinite(command) & (command >= 0), np.minimum(command, desired), 0.0)
@@ -168,6 +172,7 @@ def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: An
             & _plausible(fast, SPEED_LIMIT) & (fast > MIN_FAST_SPEED))
     # an unseen pedestrian (NaN, absurd numbers) counts as standing in the band: the worst case
     near, far = np.where(seen, near, 0.0), np.where(seen, far, 1.0)
+    reach = np.where(_plausible(reach, DISTANCE_LIMIT), np.minimum(reach, near), near)  # never later than the band
     walk, fast = np.where(seen, walk, 0.0), np.where(seen, fast, 1.0)
 
     inside = (near <= 0) & (far > 0)
@@ -175,11 +180,11 @@ def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: An
     walking_on = walk >= max(standing_speed_mps, MIN_FAST_SPEED)  # across the band, toward its far edge
     walking = assumption == "walking"
     if walking:
-        enter = np.where(past, INFINITE_TIME, np.where(inside, 0.0, near / fast))
+        enter = np.where(past, INFINITE_TIME, np.where(inside, 0.0, np.maximum(reach, 0.0) / fast))
         walk_on = np.minimum(walk, walk_on_fraction * fast)
         leave = np.where(inside & walking_on, far / np.where(walking_on, walk_on, 1.0), INFINITE_TIME)
     else:
-        enter = np.where(inside, 0.0, np.where(past, -far, near) / fast)
+        enter = np.where(inside, 0.0, np.where(past, -far, np.maximum(reach, 0.0)) / fast)
         leave = np.full(len(d), INFINITE_TIME)
     enter = np.where(seen, enter, 0.0)
     room = d - stop_margin_m

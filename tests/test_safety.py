@@ -185,3 +185,13 @@ def test_clearing_first_counts_the_turns_speed_limit():
 ])
 def test_a_contact_with_a_car_at_a_standstill_is_the_persons(speed, last_speed, walked_in):
     assert walked_into_standing_vehicle(speed, last_speed) is walked_in
+
+
+@pytest.mark.parametrize("reach, state", [(None, FREE), (2.6, KEEP_OPTION), (9.0, FREE), (float("nan"), FREE)])
+def test_a_body_that_reaches_the_person_before_the_band_is_no_clearing_first(reach, state):
+    # 20 m before a zone it clears in (20 + 10) / 10 = 3 s; the person is 5.2 m from the band at 1.3 m/s
+    # (4 s): the car clears first. If its body reaches the person's path 2.6 m ahead of it (2 s, a corner
+    # a turning car cuts) it may not count on that and keeps the option to stop (19 m ahead against
+    # 5 + 5.6 m). A reach beyond the band, or none (NaN), changes nothing: the band is the latest.
+    decided = envelope(10.0, 10.0, 20.0, 10.0, 10.0, 5.2, 8.6, 1.3, 1.3, pedestrian_reach=reach, **CAR)
+    assert decided.state.tolist() == [state]

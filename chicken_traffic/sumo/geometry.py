@@ -139,17 +139,18 @@ def zone_extent(geometry: CrossingPath, length: float, half_width: float, reach:
     return geometry.station - low, high - geometry.station
 
 
-def band_extent(geometry: CrossingPath, length: float, half_width: float, reach: float) -> tuple[float, float]:
+def band_extent(geometry: CrossingPath, length: float, half_width: float, reach: float, beyond_m: float = 0.0) -> tuple[float, float]:
     """Where the vehicle's body sweeps the crossing, as arc lengths along the crossing from the conflict
     point (negative toward its first point), within the crossing's ends: the stations whose
     cross-section (the crossing's whole width, so that it holds for a person anywhere on it) comes
     within ``reach`` (a person's radius and a margin) of the body anywhere on its way across
     (:func:`zone_extent`, sampled every 0.25 m).
 
-    Beyond the ends a person is on the footway or a corner's walking area. A tight turn's body can cut
-    a corner there, but counting the people who wait on it made cars brake on the crossing and stand
-    there for them: on the grid (seeds 0-5) it halved the contacts at the vehicle's fault (8.3 to 4.0
-    a run) and tripled SUMO's contacts (18 to 53), people walking into the standing cars."""
+    ``beyond_m``: how far the crossing's line is followed beyond its ends (straight), where a person is
+    on the footway or a corner's walking area. A tight turn's body can cut a corner there (with
+    ``reach`` the person's radius: where the body itself reaches). The band itself stops at the ends:
+    counting people who wait on a corner as in it made cars brake on the crossing and stand there for
+    them (grid, seeds 0-5: SUMO's contacts tripled, 18 to 53 a run)."""
     before, after = zone_extent(geometry, length, half_width, reach)
     fronts = np.arange(geometry.station - before, geometry.station + after + 0.25, 0.25)
     a, b = body_edges(geometry, fronts, length, half_width)
@@ -163,5 +164,5 @@ def band_extent(geometry: CrossingPath, length: float, half_width: float, reach:
         gaps = segment_distance((centre - normal)[:, None], (centre + normal)[:, None], segments[None, :, 0], segments[None, :, 1])
         return gaps.min(axis=1) <= reach
 
-    low, high = _extent(touches, conflict, (0.0, float(stations[-1])))
+    low, high = _extent(touches, conflict, (-beyond_m, float(stations[-1]) + beyond_m))
     return low - conflict, high - conflict

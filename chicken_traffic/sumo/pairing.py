@@ -21,7 +21,7 @@ from chicken_traffic.sumo.scenario import Scenario
 PAIR_COLUMNS = ["vehicle", "person", "crossing", "geometry", "vehicle_distance", "pedestrian_distance", "half_width",
                 "vehicle_speed", "vehicle_desired", "vehicle_xy", "vehicle_angle", "person_xy", "person_speed",
                 "person_along", "person_across", "person_walk", "conflict_speed",
-                "zone_before", "zone_after", "band_low", "band_high"]
+                "zone_before", "zone_after", "band_low", "band_high", "reach_low"]
 """``geometry``: the conflict's ``CrossingPath``; ``person_along``: the person's offset along the
 vehicle's path from the conflict point (m, positive ahead); ``person_across``: its place on the
 crossing, the arc length from the conflict point in the direction it walks (negative before it);
@@ -29,8 +29,12 @@ crossing, the arc length from the conflict point in the direction it walks (nega
 ``zone_after``: how far before and after the conflict point the vehicle's front is when its body
 first and last touches the crossing (``geometry.zone_extent``: ``after`` includes the body's
 length); ``band_low``, ``band_high``: the
-stretch of the crossing the vehicle's body sweeps, in the person's coordinate (``geometry.band_extent``)."""
+stretch of the crossing the vehicle's body sweeps, in the person's coordinate (``geometry.band_extent``);
+``reach_low``: where on the crossing's line, continued over the footway or corner before it, the
+body itself first reaches (at most ``band_low``)."""
 OBJECT_COLUMNS = frozenset({"vehicle", "person", "crossing", "geometry"})
+CORNER_M = 5.0
+"""How far beyond a crossing's ends (over a corner's walking area) a body's reach is looked for."""
 
 
 @dataclass
@@ -61,7 +65,7 @@ class PairFinder:
     def __init__(self, conflicts: ConflictMap, scenario: Scenario) -> None:
         self.conflicts, self.scenario = conflicts, scenario
         self.crossings = frozenset(conflicts.crossing_ids)
-        self._extents: dict[int, tuple[float, float, float, float]] = {}
+        self._extents: dict[int, tuple[float, ...]] = {}
         self._zones: dict[int, tuple[float, float]] = {}
 
     def _zone(self, geometry: CrossingPath) -> tuple[float, float]:
@@ -73,9 +77,9 @@ class PairFinder:
             self._zones[key] = (geometry.station - before, geometry.station + after)
         return self._zones[key]
 
-    def extents(self, conflict: Conflict) -> tuple[float, float, float, float]:
-        """(zone before, zone after, band low, band high) of a conflict for this scenario's bodies, the
-        band in the crossing's own direction; computed once per path and crossing.
+    def extents(self, conflict: Conflict) -> tuple[float, ...]:
+        """(zone before, zone after, band low, band high, reach low, reach high) of a conflict for this
+        scenario's bodies, band and reach in the crossing's own direction; computed once per path and crossing.
 
         Zones of crossings on the same path that a car cannot stand between (its back would not have
         left one when its front stops ``envelope.stop_margin_m`` before the next) are one zone: a
@@ -94,9 +98,10 @@ class PairFinder:
                     break
                 start, end = grown
             vehicles, pedestrians = self.scenario["vehicles"], self.scenario["pedestrians"]
-            band = band_extent(geometry, vehicles["length_m"], vehicles["width_m"] / 2,
-                               pedestrians["width_m"] / 2 + self.scenario["envelope"]["band_margin_m"])
-            self._extents[key] = (geometry.station - start, end - geometry.station, *band)
+            body = (geometry, vehicles["length_m"], vehicles["width_m"] / 2)
+            band = band_extent(*body, pedestrians["width_m"] / 2 + self.scenario["envelope"]["band_margin_m"])
+            reach = band_extent(*body, pedestrians["width_m"] / 2, beyond_m=CORNER_M)
+            self._extents[key] = (geometry.station - start, end - geometry.station, *band, *reach)
         return self._extents[key]
 
     def _person_crossings(self, person: Person, road: str, next_edge: str) -> tuple[str, ...]:
@@ -167,14 +172,15 @@ class PairFinder:
                 ux, uy = conflict.direction
                 desired = min(r[allowed], fast)
                 (ax, ay), (bx, by) = self.conflicts.ends[conflict.crossing]
-                before, after, low, high = self.extents(conflict)
+                before, after, low, high, reach_low, reach_high = self.extents(conflict)
                 for person_id, xy, sin_heading, cos_heading, on_crossing, person_speed, (wx, wy) in people:
                     dx, dy = cx - xy[0], cy - xy[1]
                     gap = math.hypot(dx, dy)
                     if on_crossing and dx * sin_heading + dy * cos_heading < 0:
                         gap = -gap  # walking away from the conflict point: past it
                     if -behind_p <= gap <= lookahead_p:
-                        band = (low, high) if (bx - ax) * wx + (by - ay) * wy > 0 else (-high, -low)  # its way or the other
+                        forward = (bx - ax) * wx + (by - ay) * wy > 0  # walks the crossing's way, or the other
+                        band = (low, high, min(low, reach_low)) if forward else (-high, -low, min(-high, -reach_high))
                         rows.append((vehicle_id, person_id, conflict.crossing, conflict.geometry, distance, gap,
                                      conflict.half_width, r[speed_id], desired, r[position], r[angle_id], xy, person_speed,
                                      -(ux * dx + uy * dy), -(dx * wx + dy * wy),
