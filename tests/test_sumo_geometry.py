@@ -105,7 +105,7 @@ def test_crossings_a_car_cannot_stand_between_are_one_zone(apart, merged):
     scenario = load_scenario(Path(__file__).resolve().parents[1] / "scenarios" / "crosswalk.toml")
     path = np.array([[0.0, 0.0], [60.0, 0.0]])
     first, second = (CrossingPath(path, np.array([[x, -5.0], [x, 5.0]]), W, x) for x in (20.0, 20.0 + apart))
-    conflicts = [Conflict(name, 0.0, (0.0, 0.0), W, geometry=g, on_path=(first, second))
+    conflicts = [Conflict(name, 0.0, (0.0, 0.0), geometry=g, on_path=(first, second))
                  for name, g in (("c1", first), ("c2", second))]
     finder = PairFinder(ConflictMap(), scenario)
     (before_1, after_1, *_), (before_2, after_2, *_) = (finder.extents(c) for c in conflicts)

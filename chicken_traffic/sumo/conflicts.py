@@ -28,8 +28,6 @@ class Conflict:
     """Arc length from the start of the lane the table is keyed by to the conflict point (m);
     negative when the vehicle is already past it."""
     point: tuple[float, float]
-    half_width: float
-    """Half the crossing's width (m): how far before the conflict point the crossing starts."""
     direction: tuple[float, float] = (1.0, 0.0)
     """Unit vector of the vehicle's path at the conflict point (pedestrians are placed against it)."""
     speed_limit: float = float("inf")
@@ -190,7 +188,7 @@ def _add_path(table: ConflictMap, lane, connection, net, node_crossings) -> None
                 point, direction = (float(at[0, 0]), float(at[0, 1])), (float(heading[0, 0]), float(heading[0, 1]))
                 station = _intersection(polyline, shape[0], shape[-1])
                 geometry = CrossingPath(polyline, shape, half_width, float(station if station is not None else s))
-                found.append((s, Conflict(crossing_id, s, point, half_width, direction, piece.getSpeed(), geometry)))
+                found.append((s, Conflict(crossing_id, s, point, direction, piece.getSpeed(), geometry)))
                 break
     if not found:
         return

@@ -18,7 +18,7 @@ from chicken_traffic.sumo.conflicts import Conflict, ConflictMap
 from chicken_traffic.sumo.geometry import CrossingPath, band_extent, zone_extent
 from chicken_traffic.sumo.scenario import Scenario
 
-PAIR_COLUMNS = ["vehicle", "person", "crossing", "geometry", "vehicle_distance", "pedestrian_distance", "half_width",
+PAIR_COLUMNS = ["vehicle", "person", "crossing", "geometry", "vehicle_distance", "pedestrian_distance",
                 "vehicle_speed", "vehicle_desired", "vehicle_xy", "vehicle_angle", "person_xy", "person_speed",
                 "person_along", "person_across", "person_walk", "conflict_speed",
                 "zone_before", "zone_after", "band_low", "band_high", "reach_low"]
@@ -182,7 +182,7 @@ class PairFinder:
                         forward = (bx - ax) * wx + (by - ay) * wy > 0  # walks the crossing's way, or the other
                         band = (low, high, min(low, reach_low)) if forward else (-high, -low, min(-high, -reach_high))
                         rows.append((vehicle_id, person_id, conflict.crossing, conflict.geometry, distance, gap,
-                                     conflict.half_width, r[speed_id], desired, r[position], r[angle_id], xy, person_speed,
+                                     r[speed_id], desired, r[position], r[angle_id], xy, person_speed,
                                      -(ux * dx + uy * dy), -(dx * wx + dy * wy),
                                      person_speed * (sin_heading * wx + cos_heading * wy), conflict.speed_limit,
                                      before, after, *band))

@@ -328,7 +328,8 @@ class Run:
         vehicle_speed, person_speed = pairs["vehicle_speed"].tolist(), pairs["person_speed"].tolist()
         states, can_stop = judged.state.tolist(), judged.can_stop.tolist()
         across, walk = pairs["person_across"].tolist(), pairs["person_walk"].tolist()
-        low, high = (edge.tolist() for edge in envelope.band(pairs))
+        band_low, band_high = envelope.band(pairs)
+        low, high = band_low.tolist(), band_high.tolist()
         fast, assumption = sc["pedestrians"]["speed_mps"], sc["envelope"]["assumption"]
         numbers = [vd.vehicle_boxes.tolist(), vd.pedestrian_boxes.tolist(), vd.game_boxes.tolist(), vd.reason.tolist(),
                    # each agent's own yield probability: they differ between the two games with beliefs = "own"
@@ -337,7 +338,7 @@ class Run:
         distance, clear = envelope.zone(pairs, sc)
         # a pair first met past the conflict point is an interaction while the vehicle's body is still on
         # the crossing ahead of the person (people walk into a car standing there)
-        tracked = (live | ((distance + clear > 0) & (pairs["person_across"] < envelope.band(pairs)[1]))).tolist()
+        tracked = (live | ((distance + clear > 0) & (pairs["person_across"] < band_high))).tolist()
         keys = list(zip(pairs["vehicle"].tolist(), pairs["person"].tolist(), pairs["crossing"].tolist()))
         reported_at = self._attribute_contacts(keys, [t or k in recorder.open for t, k in zip(tracked, keys)], gap_list)
         seen = set()
