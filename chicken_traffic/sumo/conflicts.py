@@ -5,10 +5,16 @@ For every vehicle lane the tables give the conflicts ahead of (or just behind) a
 as arc length from the lane's start, so a vehicle's distance to a conflict is one subtraction of
 its lane position. Pedestrians' distances are straight lines to the conflict point (their path
 on the crossing is straight; on the approach this slightly understates the walk).
+
+Which crossings a person walks over between two edges of its route is worked out as SUMO's
+pedestrian model does it (``MSPModel_Striping::getNextLane``): the shortest way over the junction the
+two edges share, through its walking areas and crossings only, walked in either direction.
 """
 
 from __future__ import annotations
 
+import heapq
+import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -17,6 +23,10 @@ import numpy as np
 from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.sumo.geometry import CrossingPath, arc_lengths, points_at
 from chicken_traffic.sumo.nets import crossings as read_crossings
+
+
+PATH_TIE_M = 1e-3
+"""Ways over a junction whose lengths differ by less than this (m) are equally short."""
 
 
 @dataclass(frozen=True)
@@ -66,7 +76,12 @@ class ConflictMap:
     losing it against other vehicles."""
     net: object = None
     """The sumolib net (read with internal edges and pedestrian connections)."""
+    walking_areas: dict[tuple[str, str], str] = field(default_factory=dict)
+    """(sidewalk edge, junction) -> the walking area where that edge's sidewalk meets the junction."""
+    links: dict[str, list[tuple[str, str, float]]] = field(default_factory=dict)
+    """walking area -> (crossing, walking area at its other end, cost in m) for every crossing from it."""
     _between: dict[tuple[str, str], tuple[str, ...]] = field(default_factory=dict)
+    _over: dict[tuple[str, str], tuple[str, ...]] = field(default_factory=dict)
 
     def conflicts(self, lane: str, route: tuple[str, ...], route_index: int) -> list[Conflict]:
         """The conflicts that matter to a vehicle on ``lane`` at ``route_index`` of ``route``."""
@@ -79,14 +94,81 @@ class ConflictMap:
             found = found + self.exit.get((lane, route[route_index - 1]), [])
         return found
 
-    def crossings_between(self, edge: str, next_edge: str) -> tuple[str, ...]:
-        """The crossings a pedestrian walks over between two consecutive edges of its route."""
-        key = (edge, next_edge)
+    def crossings_between(self, edge: str, next_edge: str, toward: str | None = None) -> tuple[str, ...]:
+        """The crossings a pedestrian may walk over from ``edge`` to ``next_edge`` of its route: over
+        the junction they share (:meth:`crossings_over`; ``toward``: the one the person walks to, where
+        the two edges are the two directions of one road and share both ends), else (two edges apart,
+        as a scenario's ``[from, to]``) along sumolib's shortest pedestrian path."""
+        key = (edge, next_edge, toward)
         if key not in self._between:
-            # sumolib's pedestrian graph is directed, but people walk edges both ways: try both.
-            forward, backward = self._walk(edge, next_edge), self._walk(next_edge, edge)
-            self._between[key] = forward if forward is not None else tuple(reversed(backward or ()))
+            shared = [node for node in self.shared_junctions(edge, next_edge) if toward in (None, node)]
+            local = [self.crossings_over(self.walking_areas[edge, node], self.walking_areas[next_edge, node]) for node in shared
+                     if (edge, node) in self.walking_areas and (next_edge, node) in self.walking_areas]
+            if local:
+                self._between[key] = min(local, key=len)
+            else:
+                # sumolib's pedestrian graph is directed, but people walk edges both ways: try both.
+                forward, backward = self._walk(edge, next_edge), self._walk(next_edge, edge)
+                self._between[key] = forward if forward is not None else tuple(reversed(backward or ()))
         return self._between[key]
+
+    def crossings_ahead(self, road: str, next_edge: str, target: str | None) -> tuple[str, ...]:
+        """The crossings still ahead of a person on junction-internal ``road`` (a walking area or a
+        crossing) whose next edge is ``next_edge`` and whose route goes on to normal edge ``target``
+        (None at its end): the one it is on or steps onto next, then the way over the junction from there."""
+        net = self.net
+        if not net.hasEdge(road):
+            return ()
+        function = net.getEdge(road).getFunction()
+        if function == "crossing":
+            current, onward = road, next_edge  # heading for the walking area at its far end
+        elif function == "walkingarea" and next_edge in self.crossing_junction:
+            current = next_edge
+            onward = next((area for crossing, area, _ in self.links.get(road, ()) if crossing == next_edge), "")
+        else:
+            return ()
+        junction = self.crossing_junction[current]
+        goal = self.walking_areas.get((target, junction)) if target else None
+        rest = self.crossings_over(onward, goal) if goal and onward in self.links else ()
+        return (current, *(c for c in rest if c != current))
+
+    def crossings_over(self, start: str, goal: str) -> tuple[str, ...]:
+        """Every crossing on a shortest way between two walking areas of one junction, nearest first.
+
+        The cost of a way is its crossings' lengths plus its walking areas' (SUMO's router walks at
+        one speed, so time is proportional to length). Where several ways are equally short (a
+        diagonal over a square junction: two crossings either way round), SUMO's choice cannot be
+        told in advance, so all of their crossings are returned: a vehicle reckons with either.
+        """
+        key = (start, goal)
+        if key not in self._over:
+            from_start, to_goal = self._costs(start), self._costs(goal)
+            best = from_start.get(goal, math.inf)
+            found = sorted((from_start[area], crossing) for area in from_start for crossing, other, cost in self.links[area]
+                           if other in to_goal and from_start[area] + cost + to_goal[other] <= best + PATH_TIE_M)
+            self._over[key] = tuple(dict.fromkeys(crossing for _, crossing in found))
+        return self._over[key]
+
+    def _costs(self, start: str) -> dict[str, float]:
+        """Least cost (m) from walking area ``start`` to each walking area of its junction (Dijkstra)."""
+        costs, frontier = {start: 0.0}, [(0.0, start)]
+        while frontier:
+            cost, area = heapq.heappop(frontier)
+            if cost > costs[area]:
+                continue
+            for _, other, step in self.links.get(area, ()):
+                if cost + step < costs.get(other, math.inf):
+                    costs[other] = cost + step
+                    heapq.heappush(frontier, (cost + step, other))
+        return costs
+
+    def shared_junctions(self, edge: str, next_edge: str) -> list[str]:
+        """The junctions both edges end at (two for the two directions of one road)."""
+        ends = lambda e: (e.getFromNode().getID(), e.getToNode().getID())
+        if not (self.net.hasEdge(edge) and self.net.hasEdge(next_edge)):
+            return []
+        theirs = ends(self.net.getEdge(next_edge))
+        return [node for node in dict.fromkeys(ends(self.net.getEdge(edge))) if node in theirs]
 
     def _walk(self, start: str, end: str) -> tuple[str, ...] | None:
         """The crossings on sumolib's shortest pedestrian path, or None without a path."""
@@ -162,6 +244,7 @@ def build_conflict_map(net_path: Path) -> ConflictMap:
     crossing_junction = {crossing_id: node_id for node_id, found in by_node.items() for crossing_id, _, _ in found}
     table = ConflictMap(crossing_ids=sorted(crossing_edges), net=net, reach=reach, ends=ends, junctions=junctions,
                         crossing_junction=crossing_junction, mid_block=mid_block)
+    _add_walking_areas(table, net)
     for edge in net.getEdges(withInternal=False):
         node_crossings = by_node.get(edge.getToNode().getID())
         if not node_crossings or not edge.allows("passenger"):
@@ -170,6 +253,28 @@ def build_conflict_map(net_path: Path) -> ConflictMap:
             for connection in lane.getOutgoing():
                 _add_path(table, lane, connection, net, node_crossings)
     return table
+
+
+def _add_walking_areas(table: ConflictMap, net) -> None:
+    """Tabulate where sidewalks meet walking areas and which crossings join walking areas (both ways:
+    SUMO's pedestrian connections run one way, people walk them either way)."""
+    lengths = {}
+    for area in net.getEdges(withInternal=True):
+        if area.getFunction() != "walkingarea":
+            continue
+        node, lengths[area.getID()] = area.getFromNode().getID(), area.getLanes()[0].getLength()
+        for edge in [*area.getOutgoing(), *area.getIncoming()]:
+            if edge.getFunction() == "":
+                table.walking_areas[edge.getID(), node] = area.getID()
+    for crossing_id in table.crossing_ids:
+        crossing = net.getEdge(crossing_id)
+        areas = [e.getID() for e in [*crossing.getIncoming(), *crossing.getOutgoing()] if e.getID() in lengths]
+        if len(areas) != 2:
+            continue  # a crossing without a walking area at both ends: nobody is routed over it
+        first, last = areas
+        cost = crossing.getLanes()[0].getLength() + (lengths[first] + lengths[last]) / 2
+        table.links.setdefault(first, []).append((crossing_id, last, cost))
+        table.links.setdefault(last, []).append((crossing_id, first, cost))
 
 
 def _add_path(table: ConflictMap, lane, connection, net, node_crossings) -> None:

@@ -64,7 +64,6 @@ class PairFinder:
 
     def __init__(self, conflicts: ConflictMap, scenario: Scenario) -> None:
         self.conflicts, self.scenario = conflicts, scenario
-        self.crossings = frozenset(conflicts.crossing_ids)
         self._extents: dict[int, tuple[float, ...]] = {}
         self._zones: dict[int, tuple[float, float]] = {}
 
@@ -104,21 +103,31 @@ class PairFinder:
             self._extents[key] = (geometry.station - start, end - geometry.station, *band, *reach)
         return self._extents[key]
 
-    def _person_crossings(self, person: Person, road: str, next_edge: str) -> tuple[str, ...]:
-        """The crossing(s) a person is on or heading for next."""
+    def _person_crossings(self, person: Person, road: str, next_edge: str, x: float, y: float, heading: float) -> tuple[str, ...]:
+        """The crossings a person is on or may walk over before its next edge: on a sidewalk, every
+        crossing of a shortest way over the junction ahead; inside the junction, the one it is on or
+        steps onto next and the way on from there (``ConflictMap.crossings_between``, ``crossings_ahead``)."""
         if person.where == (road, next_edge):
             return person.crossings
         person.where = (road, next_edge)
-        if road in self.crossings:
-            person.crossings = (road,)
-        elif road.startswith(":"):
-            person.crossings = (next_edge,) if next_edge in self.crossings else ()
-        else:
-            edges = person.edges
-            if person.index < len(edges) and edges[person.index] != road and road in edges[person.index:]:
-                person.index = edges.index(road, person.index)
-            has_next = person.index + 1 < len(edges)
-            person.crossings = self.conflicts.crossings_between(edges[person.index], edges[person.index + 1]) if has_next else ()
+        edges = person.edges
+        if road.startswith(":"):
+            target = edges[person.index + 1] if person.index + 1 < len(edges) else None
+            person.crossings = self.conflicts.crossings_ahead(road, next_edge, target)
+            return person.crossings
+        if person.index < len(edges) and edges[person.index] != road and road in edges[person.index:]:
+            person.index = edges.index(road, person.index)
+        if person.index + 1 >= len(edges):
+            person.crossings = ()
+            return person.crossings
+        edge, following = edges[person.index], edges[person.index + 1]
+        shared = self.conflicts.shared_junctions(edge, following)
+        toward = None
+        if len(shared) > 1:  # a turn back along the same road: the end it walks to
+            net = self.conflicts.net
+            toward = max(shared, key=lambda node: (net.getNode(node).getCoord()[0] - x) * math.sin(heading)
+                         + (net.getNode(node).getCoord()[1] - y) * math.cos(heading))
+        person.crossings = self.conflicts.crossings_between(edge, following, toward)
         return person.crossings
 
     def _direction(self, person: Person, crossing: str, x: float, y: float) -> tuple[float, float]:
@@ -151,11 +160,11 @@ class PairFinder:
         for person_id, r in sorted(person_results.items()):
             road = r[road_id]
             x, y = r[position]
-            for crossing in self._person_crossings(persons[person_id], road, r[next_id]):
+            heading = math.radians(r[angle_id])
+            for crossing in self._person_crossings(persons[person_id], road, r[next_id], x, y, heading):
                 cx, cy, half_length = reach[crossing]
                 if math.hypot(x - cx, y - cy) > lookahead_p + half_length:
                     continue  # too far from every conflict point on this crossing
-                heading = math.radians(r[angle_id])
                 walkers.setdefault(crossing, []).append((person_id, r[position], math.sin(heading), math.cos(heading),
                                                          road == crossing, r[speed_id],
                                                          self._direction(persons[person_id], crossing, x, y)))
