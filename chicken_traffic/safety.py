@@ -15,7 +15,9 @@ it keeps the option with ``stop_margin`` to spare, and eats into that margin onl
 at its maximum (``emergency``: the crash cell of the game reached
 without contact, as the paper's dead-man's handle). A vehicle that can no longer stop before the zone
 is ``committed``: it clears the crossing at the commanded speed instead of braking onto it, unless
-the pedestrian is already in the band, when it brakes at its maximum.
+the pedestrian is already in the band, when it brakes at its maximum. A vehicle already standing
+in the zone (held there by a queue or the junction's right of way) that cannot clear first stays
+standing (``brake`` at 0): setting off would carry its body into a person it can wait for.
 
 Geometry, one pair at a time, along each one's own path:
 
@@ -209,10 +211,12 @@ def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: An
 
     can_stop = known & (d >= stopping_distance(v, max_decel_mps2))
     comfortable = known & (d >= stopping_distance(v, comfort_decel_mps2))  # stops before the zone, if into the margin
-    committed = known & ~can_stop & ~inside  # too late to stop before the zone: clear it, do not slow onto it
-    state = np.select([free, keep_command | keep_speed, comfortable, committed], [FREE, KEEP_OPTION, BRAKE, COMMITTED], EMERGENCY)
+    standing = v < standing_speed_mps
+    committed = known & ~can_stop & ~inside & ~standing  # too late to stop before the zone: clear it, do not slow onto it
+    holding = comfortable | (known & ~can_stop & standing)  # stopping before the zone, or standing in it: stand
+    state = np.select([free, keep_command | keep_speed, holding, committed], [FREE, KEEP_OPTION, BRAKE, COMMITTED], EMERGENCY)
     cap = np.select(
-        [free | keep_command, keep_speed, comfortable, committed],
+        [free | keep_command, keep_speed, holding, committed],
         [command, hold_speed, np.maximum(v - comfort_decel_mps2 * period, 0.0), np.maximum(command, np.minimum(v, desired))],
         np.maximum(v - max_decel_mps2 * period, 0.0),
     )

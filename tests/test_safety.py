@@ -39,6 +39,21 @@ def test_clearing_before_the_pedestrian_can_enter_is_free():
     assert one(FAST_CAR / 2, 5.0, FAST_CAR, 1.0, 3.3) == (COMMITTED, FAST_CAR, False)
 
 
+def test_a_vehicle_standing_in_the_zone_sets_off_only_if_it_clears_first():
+    # front 2 m into the zone, 4 m left to clear; from a standstill at 2.6 m/s^2 toward 6.51 m/s it
+    # covers 4 m in sqrt(2 * 4 / 2.6) = 1.754 s (still accelerating: 6.51 m/s is reached after 8.15 m)
+    standing = dict(command=6.51, d=-2.0, v=0.0, desired=6.51, clear=6.0, accel=2.6)
+    # a person 3 m from the band enters after 3 / 1.3 = 2.308 s: the car clears first and goes
+    assert one(**standing, near=3.0, far=5.3) == (FREE, 6.51, False)
+    # 2 m from it, after 1.538 s: before the car is out, so it stays where it stands
+    assert one(**standing, near=2.0, far=4.3) == (BRAKE, 0.0, False)
+    # without acceleration credit (a queue ahead) a standing car never clears first: it stands
+    assert one(**{**standing, "accel": 0.0}, near=3.0, far=5.3) == (BRAKE, 0.0, False)
+    # rolling at 1 m/s behind that queue it needs 4 s to clear and cannot stop before the zone
+    # either, but it is not standing: committed, it goes on rather than stop on the crossing
+    assert one(**{**standing, "accel": 0.0, "v": 1.0}, near=3.0, far=5.3) == (COMMITTED, 6.51, False)
+
+
 def test_the_option_to_stop_is_kept_to_the_last_period():
     # (c) holds while d - 1 - 13.89 * 0.5 >= 13.89^2 / 18, i.e. d >= 18.663 m; the pedestrian
     # 0.5 m from the band enters long before the car clears

@@ -106,7 +106,9 @@ class Interaction:
     emergency_stop: bool = False
     """... at its maximum deceleration: the game's crash cell reached without contact."""
     pedestrian_broke_assumption: bool = False
-    """The person did what the envelope assumes it does not (chicken_traffic.safety)."""
+    """The person did what the envelope assumes it does not (chicken_traffic.safety): moved faster
+    than FAST toward the band, stopped in it, came back into it, walked into a vehicle standing
+    still, or was inserted by SUMO (departed) where the vehicle could no longer stop for it."""
     vehicle_could_stop_then: bool = False
     """When it first did, the vehicle could still stop before the zone."""
     last_across: float = math.nan

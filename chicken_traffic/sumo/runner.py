@@ -120,6 +120,8 @@ class Run:
         """The paired vehicles' speeds (m/s) at the last decision step (did a car in contact stand already?)."""
         self._standing_since: dict[str, float] = {}
         """Paired vehicles standing still, and since when (simulated s)."""
+        self._appeared: set[str] = set()
+        """People SUMO inserted since the last decision step (a person can depart next to a crossing)."""
 
     # -- set-up -----------------------------------------------------------------------------
     def _start(self) -> Any:
@@ -133,7 +135,7 @@ class Run:
                 sim.start(sumo_command(self.net, routes, self.out_dir, self.scenario, self.gui, self.compressed))
         except Exception as exc:  # libsumo and traci raise their own types; all mean SUMO refused the input
             raise ChickenInputError(f"SUMO could not start the scenario: {self._sumo_error(exc)}") from None
-        sim.simulation.subscribe([tc.VAR_DEPARTED_VEHICLES_IDS, tc.VAR_DEPARTED_PERSONS_NUMBER,
+        sim.simulation.subscribe([tc.VAR_DEPARTED_VEHICLES_IDS, tc.VAR_DEPARTED_PERSONS_IDS,
                                   tc.VAR_ARRIVED_VEHICLES_IDS, tc.VAR_ARRIVED_PERSONS_IDS])
         # Only people near a crossing can be in a game: one context subscription per junction with
         # crossings instead of one subscription per person (most of a city's walkers are elsewhere).
@@ -161,7 +163,9 @@ class Run:
             sim.vehicle.subscribe(vehicle_id, VEHICLE_VARIABLES)
             self.departed["vehicles"] += 1
             self.vehicles[vehicle_id] = Vehicle(tuple(sim.vehicle.getRoute(vehicle_id)), vehicle_id in self.controlled_ids)
-        self.departed["pedestrians"] += results.get(tc.VAR_DEPARTED_PERSONS_NUMBER, 0)
+        appeared = results.get(tc.VAR_DEPARTED_PERSONS_IDS, ())
+        self.departed["pedestrians"] += len(appeared)
+        self._appeared.update(appeared)
 
     def _people_near_crossings(self, sim: Any) -> dict[str, dict[int, Any]]:
         """Every person within reach of a crossing (merged over junctions); routes read on first sight."""
@@ -288,7 +292,7 @@ class Run:
             self._command_vehicles(sim, {"vehicle": np.zeros(0, object), "crossing": np.zeros(0, object)}, np.zeros(0), None)
             self._pedestrian_commands(sim, {"person": np.zeros(0, object)}, np.zeros(0, bool), None)
             self._attribute_contacts([], [], [])
-            self._last_speeds = {}
+            self._last_speeds, self._appeared = {}, set()
             self._close_missing(set(), now, recorder)
             return
         if self.vehicle_policy.needs_standing_time:
@@ -359,6 +363,8 @@ class Run:
             if (overlap or reported) and not (record.collision or record.pedestrian_broke_assumption) and \
                     walked_into_standing_vehicle(vehicle_speed[i], self._last_speeds.get(key[0], np.nan)):
                 record.pedestrian_broke_assumption, record.vehicle_could_stop_then = True, False
+            if key[1] in self._appeared and not can_stop[i]:  # inserted where the vehicle could no longer stop for it
+                record.pedestrian_broke_assumption, record.vehicle_could_stop_then = True, False
             record.last_across, record.last_walk = across[i], walk[i]
             record.collision_geometric |= overlap
             record.collision_sumo |= reported
@@ -389,6 +395,7 @@ class Run:
                                 "pedestrian_action": pedestrian_action[i]}
         self._close_missing(seen, now, recorder)
         self._last_speeds = dict(zip(pairs["vehicle"].tolist(), vehicle_speed))
+        self._appeared = set()
 
     def _attribute_contacts(self, keys: list[tuple[str, str, str]], recorded: list[bool], gaps: list[float]) -> set[int]:
         """The pair indices that hold SUMO's new contacts: of a (vehicle, person) pair met at several
