@@ -104,6 +104,11 @@ def test_fault_is_the_vehicles_unless_the_person_broke_the_assumption_when_it_co
     assert Interaction(**contact, pedestrian_broke_assumption=True, vehicle_could_stop_then=True).vehicle_at_fault
     assert not Interaction(**contact, pedestrian_broke_assumption=True).vehicle_at_fault
     assert not Interaction(**{**contact, "collision_sumo": False}).vehicle_at_fault
+    # a person SUMO inserts next to the crossing: not the vehicle's doing only if it could no longer stop
+    unavoidable, avoidable = Interaction(**contact), Interaction(**contact)
+    unavoidable.appeared(vehicle_can_stop=False)
+    avoidable.appeared(vehicle_can_stop=True)
+    assert not unavoidable.vehicle_at_fault and avoidable.vehicle_at_fault
 
 
 def test_an_emergency_stop_brakes_at_emergency_decel_within_the_step_and_never_harder(tmp_path):

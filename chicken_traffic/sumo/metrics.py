@@ -118,6 +118,13 @@ class Interaction:
     def collision(self) -> bool:
         return self.collision_sumo or self.collision_geometric
 
+    def appeared(self, vehicle_can_stop: bool) -> None:
+        """The person was just inserted by SUMO (departed) in this pair: where the vehicle could no
+        longer stop for it, whatever follows is not the vehicle's doing (no sensor sees a person
+        before it exists); where it could, the vehicle still answers for it."""
+        if not vehicle_can_stop:
+            self.pedestrian_broke_assumption, self.vehicle_could_stop_then = True, False
+
     @property
     def vehicle_at_fault(self) -> bool:
         """A contact the vehicle could have avoided: the person kept to the assumption, or broke it

@@ -363,8 +363,8 @@ class Run:
             if (overlap or reported) and not (record.collision or record.pedestrian_broke_assumption) and \
                     walked_into_standing_vehicle(vehicle_speed[i], self._last_speeds.get(key[0], np.nan)):
                 record.pedestrian_broke_assumption, record.vehicle_could_stop_then = True, False
-            if key[1] in self._appeared and not can_stop[i]:  # inserted where the vehicle could no longer stop for it
-                record.pedestrian_broke_assumption, record.vehicle_could_stop_then = True, False
+            if key[1] in self._appeared:
+                record.appeared(can_stop[i])
             record.last_across, record.last_walk = across[i], walk[i]
             record.collision_geometric |= overlap
             record.collision_sumo |= reported
