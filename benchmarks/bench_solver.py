@@ -2,6 +2,8 @@
 
 Targets (issue 2): >= 1,000x faster than the per-cell nashpy reference at sizes 30 and 40;
 a full 2,000 x 2,000 table in under a second; 10,000 batch decisions in under 50 ms.
+Issue 11: ``solve_many`` of 1,000 penalties at size 30 >= 20,000x the nashpy reference per table;
+200 penalties at size 500 (the fit's search) in under 0.5 s.
 Run: ``make bench`` or ``.venv/bin/python benchmarks/bench_solver.py``.
 """
 
@@ -11,7 +13,7 @@ import time
 
 import numpy as np
 
-from chicken_traffic import ChickenController, solve_table
+from chicken_traffic import ChickenController, solve_many, solve_table
 from chicken_traffic.reference import reference_solve
 
 
@@ -25,13 +27,24 @@ def best_of(repeats: int, function, *args) -> float:
 
 
 def main() -> None:
-    rows = []
+    rows, references = [], {}
     reference_solve(100.0, 4)  # import nashpy (and scipy) outside the timings
     for size in (30, 40):
-        reference = best_of(1, reference_solve, 100.0, size)
+        reference = references[size] = best_of(1, reference_solve, 100.0, size)
         fast = best_of(20, solve_table, 100.0, size)
         ratio = reference / fast
         rows.append((f"solve size {size}", f"{reference:.3f} s nashpy", f"{fast * 1e3:.2f} ms", f"{ratio:,.0f}x faster", ">= 1,000x", ratio >= 1000))
+
+    many = np.exp(np.linspace(np.log(0.6), np.log(1000.0), 1000))
+    batched = best_of(5, solve_many, many, 30) / len(many)
+    one_by_one = best_of(3, lambda: [solve_table(u, 30) for u in many[:100]]) / 100
+    ratio = references[30] / batched
+    rows.append(("solve_many 1,000 x size 30", f"{one_by_one * 1e6:.0f} us/table alone", f"{batched * 1e6:.1f} us/table",
+                 f"{ratio:,.0f}x nashpy", ">= 20,000x", ratio >= 20_000))
+    fit_case = best_of(1, solve_many, np.exp(np.linspace(0.0, np.log(1000.0), 200)), 500)
+    alone = best_of(3, solve_table, 3.0, 500) * 200
+    rows.append(("solve_many 200 x size 500", f"{alone:.2f} s one by one", f"{fit_case:.2f} s", f"{alone / fit_case:.1f}x faster",
+                 "< 0.5 s", fit_case < 0.5))
 
     big = best_of(3, solve_table, 100.0, 2000)
     rows.append(("solve size 2000", "", f"{big:.3f} s", "", "< 1 s", big < 1.0))

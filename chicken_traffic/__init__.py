@@ -7,7 +7,7 @@ in their own modules and import their heavy dependencies themselves.
 from chicken_traffic.controller import BatchDecision, ChickenController, ControllerConfig, Decision, agent_controllers, body_pass_time
 from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.highway.registration import register_gymnasium_envs
-from chicken_traffic.solver import X, Y, Solution, solve, solve_table
+from chicken_traffic.solver import X, Y, Solution, solve, solve_many, solve_table
 
 __all__ = [
     "BatchDecision",
@@ -21,6 +21,7 @@ __all__ = [
     "agent_controllers",
     "body_pass_time",
     "solve",
+    "solve_many",
     "solve_table",
 ]
 __version__ = "0.1.0"

@@ -41,6 +41,8 @@ Y, X = 0, 1
 """Index of each player in the last axis of :attr:`Solution.yield_prob` and :attr:`Solution.value`."""
 
 _CACHE_ENTRIES = 8
+STACK_CELLS = 16_384
+"""Cells per row of a stack of games solved together (:func:`solve_many`)."""
 
 
 @dataclass(frozen=True)
@@ -167,35 +169,57 @@ def select_equilibrium(
     return p, q
 
 
-def solve_table(u_crash: float | tuple[float, float] = 100.0, size: int = 30, u_time: float = 1.0) -> Solution:
-    """Solve the game without the cache; see :func:`solve`."""
-    penalties = _penalty_pair(u_crash)
-    u_time = _check_positive("u_time", u_time)
+def _check_size(size: int) -> int:
     if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 3:
         raise ChickenInputError(f"size must be an integer >= 3, got {size!r}")
-    size = int(size)
+    return int(size)
 
-    # one contiguous plane per player keeps every row slice below a cheap view
-    planes = np.moveaxis(terminal_values(size, penalties, u_time), -1, 0).copy()
-    probs = np.full((2, size, size), np.nan)
+
+def _solve_stacked(penalties: np.ndarray, size: int, u_time: float) -> list[Solution]:
+    """Solve K games, ``penalties`` a (K, 2) array of (Y, X) crash penalties, in stacks of about
+    :data:`STACK_CELLS` cells a row: enough games per numpy call to pay its overhead once for many,
+    few enough that a row of the stack stays in the processor's cache."""
+    games = max(1, STACK_CELLS // size)
+    return [table for start in range(0, len(penalties), games) for table in _solve_stack(penalties[start:start + games], size, u_time)]
+
+
+def _solve_stack(penalties: np.ndarray, size: int, u_time: float) -> list[Solution]:
+    """The row recursion of :func:`solve_table` with K games stacked: each numpy step covers a row of
+    every game."""
+    count = len(penalties)
+    # (player, y, game, x): one row of every game is one contiguous block, so each step below is a
+    # few numpy calls over K x size cells
+    base = np.moveaxis(terminal_values(size, (0.0, 0.0), u_time), -1, 0)
+    planes = np.repeat(base[:, :, None], count, axis=2)
+    for cell in (0, 1):  # the crash cells are the only terminal values that depend on the penalties
+        planes[:, cell, :, cell] = -penalties.T
+    probs = np.full((2, size, count, size), np.nan)
     value_y, value_x = planes
     with np.errstate(divide="ignore", invalid="ignore"):  # mixed candidates of games that have none are discarded
         for y in range(2, size):
             # Stage game at (y, x), x = 2 .. size-1: A[a_Y, a_X] = V_Y(y - 1 - a_Y, x - 1 - a_X) - u_time,
             # B likewise from V_X. Slices [1:-1] are column x - 1, [:-2] column x - 2. The -u_time
             # every entry carries moves no equilibrium, so it is paid once at the end.
-            a00, a01, a10, a11 = value_y[y - 1, 1:-1], value_y[y - 1, :-2], value_y[y - 2, 1:-1], value_y[y - 2, :-2]
-            b00, b01, b10, b11 = value_x[y - 1, 1:-1], value_x[y - 1, :-2], value_x[y - 2, 1:-1], value_x[y - 2, :-2]
+            a00, a01, a10, a11 = value_y[y - 1, :, 1:-1], value_y[y - 1, :, :-2], value_y[y - 2, :, 1:-1], value_y[y - 2, :, :-2]
+            b00, b01, b10, b11 = value_x[y - 1, :, 1:-1], value_x[y - 1, :, :-2], value_x[y - 2, :, 1:-1], value_x[y - 2, :, :-2]
             y_slow, y_fast, x_slow, x_fast = a00 - a10, a01 - a11, b00 - b01, b10 - b11
             p, q = select_equilibrium(y_slow, y_fast, x_slow, x_fast)
-            probs[Y, y, 2:], probs[X, y, 2:] = p, q
+            probs[Y, y, :, 2:], probs[X, y, :, 2:] = p, q
             # expected payoffs [p, 1-p] @ M @ [q, 1-q], expanded around the (FAST, FAST) entry
-            value_y[y, 2:] = a11 + p * y_fast + q * (a10 - a11 + p * (y_slow - y_fast)) - u_time
-            value_x[y, 2:] = b11 + p * (b01 - b11) + q * (x_fast + p * (x_slow - x_fast)) - u_time
-    yield_prob, value = np.moveaxis(probs, 0, -1), np.moveaxis(planes, 0, -1)
+            value_y[y, :, 2:] = a11 + p * y_fast + q * (a10 - a11 + p * (y_slow - y_fast)) - u_time
+            value_x[y, :, 2:] = b11 + p * (b01 - b11) + q * (x_fast + p * (x_slow - x_fast)) - u_time
+    # (game, y, x, player) views
+    yield_prob, value = probs.transpose(2, 1, 3, 0), planes.transpose(2, 1, 3, 0)
     yield_prob.setflags(write=False)
     value.setflags(write=False)
-    return Solution(penalties, u_time, yield_prob, value)
+    return [Solution((float(py), float(px)), u_time, yield_prob[k], value[k]) for k, (py, px) in enumerate(penalties.tolist())]
+
+
+def solve_table(u_crash: float | tuple[float, float] = 100.0, size: int = 30, u_time: float = 1.0) -> Solution:
+    """Solve the game without the cache; see :func:`solve`."""
+    penalties = _penalty_pair(u_crash)
+    u_time = _check_positive("u_time", u_time)
+    return _solve_stacked(np.array([penalties]), _check_size(size), u_time)[0]
 
 
 _solved: OrderedDict[tuple[float, float, float], Solution] = OrderedDict()
@@ -220,10 +244,65 @@ def solve(u_crash: float | tuple[float, float] = 100.0, size: int = 30, u_time: 
     cached = _solved.get(key)
     if cached is not None and cached.size >= size >= 3:
         _solved.move_to_end(key)
-        return cached if cached.size == size else cached.truncated(size)
+        return _at_size(cached, size)
     solution = solve_table(penalties, size, u_time)
+    _remember(key, solution)
+    return solution
+
+
+def _remember(key: tuple[float, float, float], solution: Solution) -> None:
     _solved[key] = solution
     _solved.move_to_end(key)
     while len(_solved) > _CACHE_ENTRIES:
         _solved.popitem(last=False)
-    return solution
+
+
+def _at_size(solution: Solution, size: int) -> Solution:
+    return solution if solution.size == size else solution.truncated(size)
+
+
+def _penalty_pairs(u_crash: object) -> np.ndarray:
+    """K penalties (symmetric games) or K (Y, X) pairs as a (K, 2) array, each finite and > 0."""
+    try:
+        pairs = np.asarray(u_crash, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise ChickenInputError("u_crash must be a sequence of penalties or of (Y, X) pairs of numbers > 0") from None
+    if pairs.ndim == 1:
+        pairs = np.stack([pairs, pairs], axis=1)
+    if pairs.ndim != 2 or pairs.shape[1] != 2:
+        raise ChickenInputError(f"u_crash must be a sequence of K penalties or a (K, 2) array of (Y, X) pairs, got shape {pairs.shape}")
+    bad = np.flatnonzero(~(np.isfinite(pairs) & (pairs > 0)).all(axis=1))
+    if len(bad):
+        raise ChickenInputError(f"u_crash[{bad[0]}] must be > 0 and finite, got {pairs[bad[0]].tolist()}")
+    return pairs
+
+
+def solve_many(u_crash: object, size: int = 30, u_time: float = 1.0) -> list[Solution]:
+    """Solve K games of one size in one vectorised recursion: ``solve(u_crash[k], size, u_time)``
+    for each k, in order.
+
+    ``u_crash``: a sequence of K penalties (symmetric games) or a (K, 2) array of (Y, X) pairs.
+    numpy's per-call overhead is paid once per row for all K games instead of K times, which is
+    what makes a search over penalties (the fit) or a population of agents each with its own
+    penalty cheap. Shares :func:`solve`'s cache: games already solved at this size or larger are
+    taken from it, and the newly solved ones are entered (the most recent stay).
+    """
+    pairs = _penalty_pairs(u_crash)
+    u_time = _check_positive("u_time", u_time)
+    size = _check_size(size)
+    keys = [(py, px, u_time) for py, px in pairs.tolist()]
+    unique = list(dict.fromkeys(keys))
+    solved = {key: _solved[key] for key in unique if key in _solved and _solved[key].size >= size}
+    missing = [key for key in unique if key not in solved]
+    if missing:
+        solved.update(zip(missing, _solve_stacked(np.array([key[:2] for key in missing]), size, u_time)))
+        for key in missing[-_CACHE_ENTRIES:]:  # a copy: a view would keep the whole stack alive
+            table = solved[key]
+            _remember(key, Solution(table.u_crash, u_time, _frozen(table.yield_prob), _frozen(table.value)))
+    return [_at_size(solved[key], size) for key in keys]
+
+
+def _frozen(array: np.ndarray) -> np.ndarray:
+    copy = np.ascontiguousarray(array)
+    copy.setflags(write=False)
+    return copy

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from chicken_traffic import ChickenInputError, Solution, X, Y, solve, solve_table
+from chicken_traffic import ChickenInputError, Solution, X, Y, solve, solve_many, solve_table
 from chicken_traffic.reference import reference_solve
 
 MODEL_MD_P100 = [0.4987, 0.6617, 0.5923, 0.6130, 0.5958, 0.5885, 0.5697, 0.5453, 0.5097, 0.4636]
@@ -150,3 +150,50 @@ def test_bad_parameters_raise_value_error_naming_them(kwargs, named):
     with pytest.raises(ValueError, match=named) as raised:
         solve(**{"u_crash": 100.0, "size": 10, **kwargs})
     assert isinstance(raised.value, ChickenInputError)
+
+
+penalties = st.floats(0.6, 400.0, allow_nan=False)
+
+
+@given(st.lists(st.one_of(penalties, st.tuples(penalties, penalties)), min_size=1, max_size=5), st.integers(3, 14))
+def test_solve_many_equals_solving_each_game_on_its_own(games, size):
+    """A second method: every stacked game against its own solve_table, cell for cell."""
+    pairs = [game if isinstance(game, tuple) else (game, game) for game in games]
+    stacked = solve_many(np.array(pairs), size)
+    assert len(stacked) == len(pairs)
+    for pair, table in zip(pairs, stacked):
+        alone = solve_table(pair, size)
+        assert table.u_crash == alone.u_crash and table.size == size
+        np.testing.assert_allclose(table.value, alone.value, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(table.yield_prob, alone.yield_prob, rtol=0, atol=1e-12)  # NaN where alone has NaN
+
+
+def test_solve_many_takes_symmetric_penalties_or_pairs_and_keeps_their_order():
+    symmetric = solve_many([100.0, 3.0, 100.0], 12)
+    assert [t.u_crash for t in symmetric] == [(100.0, 100.0), (3.0, 3.0), (100.0, 100.0)]
+    # MODEL.md's diagonals, (2, 2) to (11, 11), for each game in its place
+    for table, expected in zip(symmetric, (MODEL_MD_P100, MODEL_MD_P3, MODEL_MD_P100)):
+        np.testing.assert_allclose(table.diagonal()[0][2:, Y], expected, atol=5e-5)
+    mixed = solve_many([[3.0, 100.0], [100.0, 3.0]], 12)
+    # swapping the players swaps the table: Y's probabilities of one are X's of the other, transposed
+    np.testing.assert_allclose(mixed[0].yield_prob[..., Y], mixed[1].yield_prob[..., X].T, rtol=0, atol=1e-12)
+    assert solve_many([], 12) == []
+
+
+def test_solve_many_shares_the_cache_of_solve():
+    big = solve(7.25, 40)
+    (small,) = solve_many([7.25], 20)
+    assert np.shares_memory(small.value, big.value)  # taken from the cache, truncated
+    (fresh,) = solve_many([(8.5, 9.5)], 25)
+    again = solve((8.5, 9.5), 25)
+    np.testing.assert_array_equal(again.value, fresh.value)
+    assert solve((8.5, 9.5), 25) is again  # entered into the cache by solve_many
+
+
+@pytest.mark.parametrize("u_crash, named", [
+    ([3.0, -1.0], r"u_crash\[1\]"), ([[3.0, 2.0], [1.0, math.nan]], r"u_crash\[1\]"),
+    ([[1.0, 2.0, 3.0]], r"\(K, 2\)"), ("many", "sequence"), ([[1.0, 2.0], [3.0]], "sequence"),
+])
+def test_solve_many_refuses_bad_penalties_naming_the_first(u_crash, named):
+    with pytest.raises(ChickenInputError, match=named):
+        solve_many(u_crash, 10)
