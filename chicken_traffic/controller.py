@@ -31,7 +31,7 @@ import numpy as np
 
 from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.geometry import first_conflict
-from chicken_traffic.solver import X, Y, Solution, solve
+from chicken_traffic.solver import X, Y, Solution, solve, solve_many
 
 FAST, SLOW = "FAST", "SLOW"
 
@@ -276,6 +276,8 @@ class ChickenController:
         self.config = ControllerConfig(**config)
         self.rng = np.random.default_rng(self.config.seed)
         self._solution: Solution = solve(self.config.penalties, size=64, u_time=self.config.u_time)
+        self._own: dict[float, np.ndarray] = {}
+        """Per-agent penalties met so far -> P(SLOW) on the diagonal of that symmetric game."""
 
     @staticmethod
     def default_config() -> dict[str, Any]:
@@ -293,8 +295,21 @@ class ChickenController:
             self._solution = solve(self.config.penalties, size=size, u_time=self.config.u_time)
         return self._solution
 
-    def _evaluate(self, vehicle_distance: np.ndarray, pedestrian_distance: np.ndarray, reason: np.ndarray) -> dict[str, np.ndarray]:
-        """Everything of a batch decision but the draw; ``reason`` holds what geometry decided."""
+    def _own_yield_prob(self, u_crash: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+        """P(SLOW) at state (n, n), n = ``boxes``, of the symmetric game of each pair's own penalty:
+        in a symmetric game both players yield alike on the diagonal, so one column serves both.
+        Games not met before are solved together (:func:`solve_many`) and kept."""
+        size = self._table(int(boxes.max())).size
+        unique, index = np.unique(u_crash, return_inverse=True)
+        missing = [u for u in unique.tolist() if u not in self._own or len(self._own[u]) < size]
+        for u, table in zip(missing, solve_many(missing, size, self.config.u_time) if missing else ()):
+            self._own[u] = np.array(table.diagonal()[0][:, Y])
+        return np.stack([self._own[u][:size] for u in unique.tolist()])[index.reshape(-1), boxes]
+
+    def _evaluate(self, vehicle_distance: np.ndarray, pedestrian_distance: np.ndarray, reason: np.ndarray,
+                  u_crash: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """Everything of a batch decision but the draw; ``reason`` holds what geometry decided;
+        ``u_crash``: each pair's own penalty (each agent plays its own symmetric game), else the config's."""
         cfg = self.config
         vehicle_time = vehicle_distance / cfg.vehicle_fast_speed
         pedestrian_time = pedestrian_distance / cfg.pedestrian_fast_speed
@@ -312,7 +327,9 @@ class ChickenController:
 
         game_boxes = np.where(interesting, np.maximum(np.minimum(vehicle_boxes, pedestrian_boxes), 2), -1)
         probs = np.full((len(game_boxes), 2), np.nan)
-        if interesting.any():
+        if interesting.any() and u_crash is not None:
+            probs[interesting] = self._own_yield_prob(u_crash[interesting], game_boxes[interesting])[:, None]
+        elif interesting.any():
             table = self._table(int(game_boxes.max())).yield_prob
             probs[interesting] = table[game_boxes[interesting], game_boxes[interesting]]
         return {
@@ -371,11 +388,13 @@ class ChickenController:
         evaluated, interesting = self._geometry(vehicle_xy, vehicle_paths, pedestrian_xy, pedestrian_velocity)
         return self._batch(evaluated, *self._draw(evaluated, interesting))
 
-    def decide_distances(self, vehicle_distance: Any, pedestrian_distance: Any) -> BatchDecision:
+    def decide_distances(self, vehicle_distance: Any, pedestrian_distance: Any, u_crash: Any = None) -> BatchDecision:
         """Decide for K pairs whose distances to their conflict points are already known.
 
         For simulators that measure progress along their own lanes (SUMO lane positions). NaN
-        marks a pair without conflict; negative distances are not allowed.
+        marks a pair without conflict; negative distances are not allowed. ``u_crash``: K penalties
+        (s), this controller's agent's own in each pair, who then plays the symmetric game with it
+        (a population whose agents differ, ``chicken_traffic.penalties``); None: the config's game.
         """
         distances = []
         for name, value in (("vehicle_distance", vehicle_distance), ("pedestrian_distance", pedestrian_distance)):
@@ -388,7 +407,8 @@ class ChickenController:
             distances.append(array)
         if len(distances[0]) != len(distances[1]):
             raise ChickenInputError(f"vehicle_distance has {len(distances[0])} values, pedestrian_distance {len(distances[1])}")
-        evaluated = self._evaluate(*distances, np.full(len(distances[0]), PLAYED, dtype=object))
+        own = None if u_crash is None else _pair_penalties(u_crash, len(distances[0]))
+        evaluated = self._evaluate(*distances, np.full(len(distances[0]), PLAYED, dtype=object), own)
         evaluated["conflict_point"] = np.full((len(distances[0]), 2), np.nan)
         return self._batch(evaluated, *self._draw(evaluated, np.flatnonzero(evaluated["interesting"])))
 
@@ -420,6 +440,16 @@ class ChickenController:
 
 
 BELIEFS = ("own", "shared")
+
+
+def _pair_penalties(u_crash: Any, count: int) -> np.ndarray:
+    try:
+        penalties = np.broadcast_to(np.asarray(u_crash, dtype=float), (count,))
+    except (TypeError, ValueError, OverflowError):
+        raise ChickenInputError(f"u_crash must be one penalty or {count} (one per pair), got {u_crash!r}") from None
+    if not np.all(np.isfinite(penalties) & (penalties > 0)):
+        raise ChickenInputError("u_crash must be finite penalties > 0 (s)")
+    return penalties
 
 
 def agent_controllers(

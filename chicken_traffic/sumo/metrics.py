@@ -25,6 +25,7 @@ DECISION_COLUMNS = [
     "vehicle_distance_m", "pedestrian_distance_m", "vehicle_boxes", "pedestrian_boxes", "game_boxes", "interesting",
     "reason", "vehicle_yield_prob", "pedestrian_yield_prob", "vehicle_action", "pedestrian_action",
     "vehicle_speed_mps", "vehicle_command_mps", "pedestrian_speed_mps", "pedestrian_command_mps", "envelope_state",
+    "vehicle_u_crash", "pedestrian_u_crash",
 ]
 INTERACTION_COLUMNS = [
     "interaction_id", "vehicle_id", "pedestrian_id", "crossing_id", "start_time_s", "end_time_s", "vehicle_controlled",
@@ -33,6 +34,7 @@ INTERACTION_COLUMNS = [
     "pedestrian_min_speed_mps", "passed_first",
     "min_separation_m", "near_miss", "collision_sumo", "collision_geometric", "collision",
     "envelope_brake", "emergency_stop", "pedestrian_broke_assumption", "collision_vehicle_at_fault",
+    "vehicle_u_crash", "pedestrian_u_crash",
 ]
 AGENT_COLUMNS = ["agent_id", "kind", "completed", "depart_s", "duration_s", "delay_s"]
 
@@ -113,6 +115,9 @@ class Interaction:
     """When it first did, the vehicle could still stop before the zone."""
     last_across: float = math.nan
     last_walk: float = math.nan
+    vehicle_u_crash: float = math.nan
+    """The vehicle's and the pedestrian's own crash penalties (s) in this interaction."""
+    pedestrian_u_crash: float = math.nan
 
     @property
     def collision(self) -> bool:
@@ -150,6 +155,7 @@ class Interaction:
             "envelope_brake": int(self.envelope_brake), "emergency_stop": int(self.emergency_stop),
             "pedestrian_broke_assumption": int(self.pedestrian_broke_assumption),
             "collision_vehicle_at_fault": int(self.vehicle_at_fault),
+            "vehicle_u_crash": round(self.vehicle_u_crash, 4), "pedestrian_u_crash": round(self.pedestrian_u_crash, 4),
         }
 
 

@@ -27,6 +27,7 @@ import numpy as np
 
 from chicken_traffic.controller import FAST, SLOW, ChickenController, agent_controllers
 from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.penalties import draw_penalty, is_distribution, typical
 from chicken_traffic.safety import (BRAKE, COMMITTED, EMERGENCY, EnvelopeDecision, breaks_assumption, slowest_per_agent,
                                     walked_into_standing_vehicle)
 from chicken_traffic.sumo import backend, demand, envelope, metrics, policies
@@ -53,7 +54,7 @@ def controllers(scenario: Scenario) -> tuple[ChickenController, ChickenControlle
     vehicle_seed, pedestrian_seed, _ = (int(s.generate_state(1)[0]) for s in np.random.SeedSequence(scenario["seed"]).spawn(3))
     penalties = scenario["penalties"]
     return agent_controllers(
-        penalties["vehicle_s"], penalties["pedestrian_s"], beliefs=penalties["beliefs"],
+        typical(penalties["vehicle_s"]), typical(penalties["pedestrian_s"]), beliefs=penalties["beliefs"],
         vehicle_seed=vehicle_seed, pedestrian_seed=pedestrian_seed,
         vehicle_fast_speed=scenario["vehicles"]["speed_mps"], pedestrian_fast_speed=scenario["pedestrians"]["speed_mps"],
         vehicle_box=scenario["boxes"]["vehicle_m"], pedestrian_box=scenario["boxes"]["pedestrian_m"],
@@ -122,6 +123,8 @@ class Run:
         """Paired vehicles standing still, and since when (simulated s)."""
         self._appeared: set[str] = set()
         """People SUMO inserted since the last decision step (a person can depart next to a crossing)."""
+        self._own_penalties: dict[str, dict[str, float]] = {"vehicle": {}, "pedestrian": {}}
+        """Each agent's own crash penalty (s), drawn once (``chicken_traffic.penalties``)."""
 
     # -- set-up -----------------------------------------------------------------------------
     def _start(self) -> Any:
@@ -300,8 +303,9 @@ class Run:
         dv, dp = pairs["vehicle_distance"], pairs["pedestrian_distance"]
         live = (dv > 0) & (dp > 0)
         safe = lambda d: np.where(live, np.maximum(d, 0.0), np.nan)  # no game for pairs already past
-        vehicle_decision = self.vehicle_controller.decide_distances(safe(dv), safe(dp))
-        pedestrian_decision = self.pedestrian_controller.decide_distances(safe(dv), safe(dp))
+        penalties = self._penalties(pairs)
+        vehicle_decision = self.vehicle_controller.decide_distances(safe(dv), safe(dp), self._drawn("vehicle", penalties))
+        pedestrian_decision = self.pedestrian_controller.decide_distances(safe(dv), safe(dp), self._drawn("pedestrian", penalties))
         vehicle_command, decided = self._vehicle_commands(sim, pairs, live, vehicle_decision)
         self._command_vehicles(sim, pairs, vehicle_command, decided)
         pedestrian_command = self._pedestrian_commands(sim, pairs, live, pedestrian_decision)
@@ -309,10 +313,26 @@ class Run:
         # observer's judgement at the desired speed where the envelope does not drive
         judged = decided if decided is not None else envelope.pair_envelope(pairs, pairs["vehicle_desired"], self.scenario)
         self._record(pairs, live, vehicle_decision, pedestrian_decision, vehicle_command, pedestrian_command, judged,
-                     decided is not None, now, recorder)
+                     decided is not None, penalties, now, recorder)
+
+    def _penalties(self, pairs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Each pair's vehicle's and pedestrian's own crash penalty (s): the scenario's number, or each
+        agent's one draw from its distribution (seeded by the run's seed, its role and its id)."""
+        configured, seed = self.scenario["penalties"], self.scenario["seed"]
+        found = {}
+        for role, column, key in (("vehicle", "vehicle", "vehicle_s"), ("pedestrian", "person", "pedestrian_s")):
+            drawn = self._own_penalties[role]
+            for agent in set(pairs[column].tolist()) - drawn.keys():
+                drawn[agent] = draw_penalty(configured[key], seed, role, agent)
+            found[role] = np.array([drawn[agent] for agent in pairs[column].tolist()])
+        return found
+
+    def _drawn(self, role: str, penalties: dict[str, np.ndarray]) -> np.ndarray | None:
+        """The role's per-pair penalties where they are drawn from a distribution; None: the controller's own."""
+        return penalties[role] if is_distribution(self.scenario["penalties"][f"{role}_s"]) else None
 
     def _record(self, pairs, live, vd, pd, vehicle_command, pedestrian_command, judged: EnvelopeDecision, enveloped: bool,
-                now: float, recorder: metrics.Recorder) -> None:
+                penalties: dict[str, np.ndarray], now: float, recorder: metrics.Recorder) -> None:
         sc = self.scenario
         angle, chord = envelope.body_chord(pairs, sc["vehicles"]["length_m"])
         gap = metrics.separation(np.stack(pairs["person_xy"]), np.stack(pairs["vehicle_xy"]), angle, chord,
@@ -337,8 +357,10 @@ class Run:
         fast, assumption = sc["pedestrians"]["speed_mps"], sc["envelope"]["assumption"]
         numbers = [vd.vehicle_boxes.tolist(), vd.pedestrian_boxes.tolist(), vd.game_boxes.tolist(), vd.reason.tolist(),
                    # each agent's own yield probability: they differ between the two games with beliefs = "own"
-                   _texts(vd.vehicle_yield_prob), _texts(pd.pedestrian_yield_prob), _texts(vehicle_command), _texts(pedestrian_command)]
+                   _texts(vd.vehicle_yield_prob), _texts(pd.pedestrian_yield_prob), _texts(vehicle_command), _texts(pedestrian_command),
+                   _texts(penalties["vehicle"]), _texts(penalties["pedestrian"])]
         time_text = f"{now:g}"
+        vehicle_u_crash, pedestrian_u_crash = penalties["vehicle"].tolist(), penalties["pedestrian"].tolist()
         distance, clear = envelope.zone(pairs, sc)
         # a pair first met past the conflict point is an interaction while the vehicle's body is still on
         # the crossing ahead of the person (people walk into a car standing there)
@@ -351,6 +373,7 @@ class Run:
                 continue  # first met with both past the conflict: not an interaction
             seen.add(key)
             record = recorder.interaction(key, now, bool(controlled[i]))
+            record.vehicle_u_crash, record.pedestrian_u_crash = vehicle_u_crash[i], pedestrian_u_crash[i]
             record.min_separation_m = min(record.min_separation_m, gap_list[i])
             record.vehicle_min_speed_mps = min(record.vehicle_min_speed_mps, vehicle_speed[i])
             record.pedestrian_min_speed_mps = min(record.pedestrian_min_speed_mps, person_speed[i])
@@ -375,13 +398,13 @@ class Run:
                 record.passed_first = "tie" if dv_list[i] <= 0 and dp_list[i] <= 0 else ("vehicle" if dv_list[i] <= 0 else "pedestrian")
             if not live_list[i]:
                 continue
-            vehicle_boxes, pedestrian_boxes, game_boxes, reason, v_prob, p_prob, v_command, p_command = (c[i] for c in numbers)
+            vehicle_boxes, pedestrian_boxes, game_boxes, reason, v_prob, p_prob, v_command, p_command, v_crash, p_crash = (c[i] for c in numbers)
             if recorder.decisions is not None:
                 recorder.decisions.writerow([
                     time_text, record.interaction_id, *key, vehicle_policy[i], self.pedestrian_policy, f"{dv_list[i]:.3f}",
                     f"{dp_list[i]:.3f}", vehicle_boxes, pedestrian_boxes, game_boxes, int(interesting[i]), reason, v_prob, p_prob,
                     vehicle_action[i], pedestrian_action[i], f"{vehicle_speed[i]:.4f}", v_command, f"{person_speed[i]:.4f}", p_command,
-                    states[i] if enveloped and controlled[i] else "",
+                    states[i] if enveloped and controlled[i] else "", v_crash, p_crash,
                 ])
             record.decisions += 1
             record.vehicle_slow_steps += vehicle_action[i] == SLOW

@@ -15,6 +15,7 @@ from typing import Any
 
 from chicken_traffic.controller import BELIEFS, body_pass_time
 from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.penalties import is_distribution, parse_penalty
 from chicken_traffic.safety import ASSUMPTIONS
 from chicken_traffic.sumo.policies import VEHICLE_POLICIES as POLICY_REGISTRY
 
@@ -67,7 +68,8 @@ def default_config() -> dict[str, Any]:
             "start_delay_s": [0.0, 0.0],
         },
         # "own": each agent plays the symmetric game with its own penalty (as the pod and the paper's
-        # fit); "shared": both play the asymmetric game knowing both (chicken_traffic.agent_controllers)
+        # fit); "shared": both play the asymmetric game knowing both (chicken_traffic.agent_controllers).
+        # A penalty is a number or a distribution each agent draws from once (chicken_traffic.penalties).
         "penalties": {"vehicle_s": 100.0, "pedestrian_s": 3.0, "beliefs": "own"},
         "boxes": {"vehicle_m": 7.0, "pedestrian_m": 0.65},
         # "envelope": chicken vehicles drive under the safety envelope (chicken_traffic.safety);
@@ -258,10 +260,15 @@ def validate(config: dict[str, Any]) -> dict[str, Any]:
         raise ChickenInputError(f"scenario key 'pedestrians.paired' must be true or false, got {ped['paired']!r}")
     if ped["paired"] and ped["demand"] != "routes":
         raise ChickenInputError("scenario key 'pedestrians.paired' needs pedestrians.demand = 'routes'")
-    _choice("penalties.beliefs", c["penalties"]["beliefs"], BELIEFS)
-    for table, keys in (("penalties", ("vehicle_s", "pedestrian_s")), ("boxes", ("vehicle_m", "pedestrian_m"))):
-        for key in keys:
-            c[table][key] = _number(f"{table}.{key}", c[table][key], 0.0, 1e7, low_open=True)
+    penalties = c["penalties"]
+    _choice("penalties.beliefs", penalties["beliefs"], BELIEFS)
+    for key in ("vehicle_s", "pedestrian_s"):
+        penalties[key] = parse_penalty(f"scenario key 'penalties.{key}'", penalties[key])
+        if is_distribution(penalties[key]) and penalties["beliefs"] != "own":
+            raise ChickenInputError(f"scenario key 'penalties.{key}' is a distribution, which needs penalties.beliefs = 'own' "
+                                    "(each agent plays its own symmetric game)")
+    for key in ("vehicle_m", "pedestrian_m"):
+        c["boxes"][key] = _number(f"boxes.{key}", c["boxes"][key], 0.0, 1e7, low_open=True)
     _ttc_margin(c["ttc_margin"])
     _choice("safety", c["safety"], SAFETY_MODES)
     _envelope(c["envelope"])

@@ -1,0 +1,92 @@
+"""Crash penalties that differ between agents: a number, or a distribution each agent draws from once.
+
+People differ: the paper's per-subject win rates spread by +-8%. Anywhere a penalty is configured
+it may be one number for everybody or one of
+
+- ``{distribution = "lognormal", median = 3.0, sigma = 0.8}``: ``log U ~ Normal(log median, sigma)``
+  (``sigma`` of the natural log; 0 is the number ``median``);
+- ``{distribution = "choice", values = [3, 100], weights = [0.7, 0.3]}``: one of ``values`` with
+  probabilities proportional to ``weights`` (equal without them).
+
+Each agent draws its own penalty once, from a generator seeded by the run's seed, its role and its
+id, so that the draw does not depend on when or in which order agents appear.
+"""
+
+from __future__ import annotations
+
+import math
+import zlib
+from typing import Any
+
+import numpy as np
+
+from chicken_traffic.errors import ChickenInputError
+
+DISTRIBUTIONS = ("lognormal", "choice")
+PENALTY_LIMIT = 1e7
+"""The largest penalty (s) accepted: beyond it the game is the same as at it."""
+
+Penalty = float | dict[str, Any]
+
+
+def _positive(name: str, value: Any) -> float:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    if not ok or not 0 < value <= PENALTY_LIMIT:
+        raise ChickenInputError(f"{name} must be a number in (0, {PENALTY_LIMIT:g}] s, got {value!r}")
+    return float(value)
+
+
+def parse_penalty(name: str, value: Any) -> Penalty:
+    """A checked penalty: a float, or a distribution as a dict of floats. ``name`` is what the error
+    names (a scenario key, a config key, a CLI flag)."""
+    if not isinstance(value, dict):
+        return _positive(name, value)
+    kind = value.get("distribution")
+    if kind not in DISTRIBUTIONS:
+        raise ChickenInputError(f"{name}: distribution must be one of {', '.join(DISTRIBUTIONS)}, got {kind!r}")
+    expected = {"lognormal": {"distribution", "median", "sigma"}, "choice": {"distribution", "values", "weights"}}[kind]
+    unknown = sorted(set(value) - expected)
+    if unknown:
+        raise ChickenInputError(f"{name}: unknown key(s) {', '.join(unknown)} for a {kind} distribution; allowed: {', '.join(sorted(expected))}")
+    if kind == "lognormal":
+        if "median" not in value or "sigma" not in value:
+            raise ChickenInputError(f"{name}: a lognormal distribution needs median and sigma")
+        sigma = value["sigma"]
+        if isinstance(sigma, bool) or not isinstance(sigma, (int, float)) or not 0 <= sigma <= 10:
+            raise ChickenInputError(f"{name}: sigma must be a number in [0, 10] (of the natural log), got {sigma!r}")
+        return {"distribution": kind, "median": _positive(f"{name}: median", value["median"]), "sigma": float(sigma)}
+    values = value.get("values")
+    if not isinstance(values, list) or not values:
+        raise ChickenInputError(f"{name}: a choice distribution needs a non-empty list of values, got {values!r}")
+    values = [_positive(f"{name}: values[{i}]", v) for i, v in enumerate(values)]
+    weights = value.get("weights", [1.0] * len(values))
+    if not (isinstance(weights, list) and len(weights) == len(values) and all(
+            isinstance(w, (int, float)) and not isinstance(w, bool) and math.isfinite(w) and w >= 0 for w in weights) and sum(weights) > 0):
+        raise ChickenInputError(f"{name}: weights must be {len(values)} numbers >= 0 with a positive sum, got {weights!r}")
+    return {"distribution": kind, "values": values, "weights": [float(w) for w in weights]}
+
+
+def is_distribution(penalty: Penalty) -> bool:
+    return isinstance(penalty, dict)
+
+
+def typical(penalty: Penalty) -> float:
+    """The number that stands for a penalty where one is needed (a controller's default table): the
+    number itself, the median, or the most likely value."""
+    if not is_distribution(penalty):
+        return float(penalty)
+    if penalty["distribution"] == "lognormal":
+        return penalty["median"]
+    return penalty["values"][int(np.argmax(penalty["weights"]))]
+
+
+def draw_penalty(penalty: Penalty, seed: int, role: str, agent_id: str) -> float:
+    """Agent ``agent_id``'s penalty: the number itself, or one draw from the distribution with a
+    generator seeded by (``seed``, ``role``, ``agent_id``)."""
+    if not is_distribution(penalty):
+        return float(penalty)
+    rng = np.random.default_rng([seed, zlib.crc32(role.encode()), zlib.crc32(agent_id.encode())])
+    if penalty["distribution"] == "lognormal":
+        return float(min(penalty["median"] * math.exp(penalty["sigma"] * rng.standard_normal()), PENALTY_LIMIT))
+    weights = np.asarray(penalty["weights"])
+    return float(penalty["values"][rng.choice(len(weights), p=weights / weights.sum())])
