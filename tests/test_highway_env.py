@@ -259,3 +259,32 @@ def test_pedestrian_is_a_highway_env_road_object():
     env.reset(seed=0)
     pedestrian = env.unwrapped.road.pedestrians[0]
     assert isinstance(pedestrian, (Pedestrian, RoadObject)) and pedestrian in env.unwrapped.road.objects
+
+
+def test_a_population_of_penalties_each_agent_its_own_draw():
+    """Penalties drawn from a distribution: the same per seed, from its values, and the ego plays the
+    symmetric game of its own draw (checked against the solver)."""
+    from chicken_traffic.solver import X
+
+    config = {"pedestrians_count": 3, "vehicle_u_crash": {"distribution": "choice", "values": [0.6, 1000.0]},
+              "pedestrian_u_crash": {"distribution": "lognormal", "median": 3.0, "sigma": 0.8}}
+    draws = []
+    for _ in range(2):
+        env = gymnasium.make("chicken_traffic/Crosswalk-v0", config=config).unwrapped
+        env.reset(seed=3)
+        games = []
+        for _ in range(12):
+            env.step(0)
+            if env._decisions.ego is not None and env._decisions.ego.interesting:
+                games.append(env._decisions.ego)
+        ego_u = env.ego_u_crash()
+        assert ego_u in (0.6, 1000.0)
+        assert games, "the ego met a pedestrian in a game"
+        for game in games:
+            n = game.game_boxes
+            assert game.vehicle_yield_prob == pytest.approx(solve(ego_u, n + 1).yield_prob[n, n, X], abs=1e-12)
+        draws.append((ego_u, sorted(env._penalties["pedestrian"][1].values())))
+    assert draws[0] == draws[1]
+    assert len(set(draws[0][1])) == len(draws[0][1]) >= 3
+    with pytest.raises(ChickenInputError, match="beliefs must be 'own' where vehicle_u_crash is a distribution"):
+        gymnasium.make("chicken_traffic/Crosswalk-v0", config={**config, "beliefs": "shared"}).reset(seed=0)

@@ -38,6 +38,7 @@ from highway_env.vehicle.kinematics import Vehicle
 
 from chicken_traffic.controller import BELIEFS, body_pass_time
 from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.penalties import draw_penalty, is_distribution, parse_penalty, typical
 from chicken_traffic.highway.action import ChickenAction
 from chicken_traffic.highway.envelope import SAFETY_MODES, RoadEnvelope, settings_from_config
 from chicken_traffic.highway.games import CrosswalkGames, Games, conflict_distances, game_state
@@ -72,7 +73,7 @@ def pass_time(config: dict) -> float:
 def controller_settings(config: dict) -> dict[str, Any]:
     """The core controller's settings (ControllerConfig keywords) that this configuration implies."""
     return {
-        "vehicle_u_crash": config["vehicle_u_crash"], "pedestrian_u_crash": config["pedestrian_u_crash"],
+        **{name: typical(parse_penalty(name, config[name])) for name in ("vehicle_u_crash", "pedestrian_u_crash")},
         "beliefs": config["beliefs"], "u_time": config["u_time"],
         "vehicle_fast_speed": config["vehicle_fast_speed"], "pedestrian_fast_speed": config["pedestrian_fast_speed"],
         "vehicle_box": _box(config, "vehicle"), "pedestrian_box": _box(config, "pedestrian"),
@@ -110,6 +111,9 @@ def check_config(config: dict) -> None:
             f"[min, max] with 0 <= min <= max < crosswalk_x = {config['crosswalk_x']}")
     require(is_range("pedestrian_kerb_distance", 0), "pedestrian_kerb_distance", "[min, max] metres with 0 <= min <= max")
     require(config["beliefs"] in BELIEFS, "beliefs", " or ".join(repr(b) for b in BELIEFS))
+    for name in ("vehicle_u_crash", "pedestrian_u_crash"):
+        spread = is_distribution(parse_penalty(name, config[name]))
+        require(not spread or config["beliefs"] == "own", "beliefs", f"'own' where {name} is a distribution (each agent plays its own game)")
     require(config["safety"] in SAFETY_MODES, "safety", " or ".join(repr(m) for m in SAFETY_MODES))
     require(config["envelope_assumption"] in ASSUMPTIONS, "envelope_assumption", " or ".join(repr(a) for a in ASSUMPTIONS))
     require(is_number("vehicle_decel_mps2") and config["vehicle_decel_mps2"] > 0, "vehicle_decel_mps2", "a number > 0")
@@ -190,7 +194,11 @@ class CrosswalkEnv(AbstractEnv):
         network, crosswalk = crosswalk_network(cfg["lanes_count"], cfg["road_length"], cfg["vehicle_fast_speed"], cfg["crosswalk_x"], cfg["crosswalk_width"])
         self.road = CrosswalkRoad(network, crosswalk, RoadEnvelope(settings_from_config(cfg)), np_random=self.np_random,
                                   record_history=cfg["show_trajectories"])
-        self.chicken = CrosswalkGames(seed=int(self.np_random.integers(2**62)), **controller_settings(cfg))
+        game_seed = int(self.np_random.integers(2**62))
+        self.chicken = CrosswalkGames(seed=game_seed, **controller_settings(cfg))
+        self._penalties = {"vehicle": (parse_penalty("vehicle_u_crash", cfg["vehicle_u_crash"]), {}),
+                           "pedestrian": (parse_penalty("pedestrian_u_crash", cfg["pedestrian_u_crash"]), {})}
+        self._penalty_seed = game_seed % 2**32
         self._step_rewards = {"time": 0.0, "crash": 0.0}
         self._create_ego()
         self._create_traffic()
@@ -265,8 +273,25 @@ class CrosswalkEnv(AbstractEnv):
             np.array([v.position[0] for v in vehicles]), np.array([lanes[v.lane_index[2]] for v in vehicles]),
             np.array([p.position for p in pedestrians]).reshape(-1, 2), np.array([p.walking_sign for p in pedestrians]))
         ego_index = vehicles.index(self.vehicle) if self.vehicle in vehicles else None
-        self._decisions: Games = self.chicken.play(vehicle_distance, pedestrian_distance, ego_index)
+        self._decisions: Games = self.chicken.play(vehicle_distance, pedestrian_distance, ego_index,
+                                                   self._own_penalties("vehicle", vehicles), self._own_penalties("pedestrian", pedestrians))
         self._players = (vehicles, pedestrians)
+
+    def _own_penalties(self, role: str, agents: list) -> np.ndarray | None:
+        """Each agent's own penalty where the config gives a distribution (drawn once, in order of
+        first appearance, seeded by the episode); None where everybody has the config's number."""
+        spec, drawn = self._penalties[role]
+        if not is_distribution(spec):
+            return None
+        for agent in agents:
+            if agent not in drawn:
+                drawn[agent] = draw_penalty(spec, self._penalty_seed, role, f"{role}{len(drawn)}")
+        return np.array([drawn[agent] for agent in agents])
+
+    def ego_u_crash(self) -> float:
+        """The ego's own crash penalty (s): the config's number, or its draw from the distribution."""
+        own = self._own_penalties("vehicle", [self.vehicle])
+        return float(self.config["vehicle_u_crash"]) if own is None else float(own[0])
 
     def _apply_games(self) -> None:
         """Set every agent's multiplier for the period; the envelope decides on its first frame."""
@@ -289,7 +314,7 @@ class CrosswalkEnv(AbstractEnv):
         self._apply_games()
         super()._simulate(action)
         self._step_rewards = {"time": -self.config["u_time"] if in_game else 0.0,
-                              "crash": -self.config["vehicle_u_crash"] if self.vehicle.crashed else 0.0}
+                              "crash": -self.ego_u_crash() if self.vehicle.crashed else 0.0}
         self._update_pedestrians()
         self._update_games()
 

@@ -71,14 +71,19 @@ class CrosswalkGames:
         self.vehicles, self.pedestrians = agent_controllers(
             vehicle_u_crash, pedestrian_u_crash, beliefs=beliefs, vehicle_seed=int(seeds[0]), pedestrian_seed=int(seeds[1]), **settings)
 
-    def play(self, vehicle_distance: np.ndarray, pedestrian_distance: np.ndarray, ego_index: int | None) -> Games:
-        """Decide every agent's action for the next period from the (V, P) conflict distances."""
+    def play(self, vehicle_distance: np.ndarray, pedestrian_distance: np.ndarray, ego_index: int | None,
+             vehicle_u_crash: np.ndarray | None = None, pedestrian_u_crash: np.ndarray | None = None) -> Games:
+        """Decide every agent's action for the next period from the (V, P) conflict distances;
+        ``vehicle_u_crash`` (V,) and ``pedestrian_u_crash`` (P,): each agent's own penalty where the
+        agents differ (each plays its own symmetric game), else None."""
         count_v, count_p = vehicle_distance.shape
         if count_v * count_p == 0:
             return Games(np.ones(count_v), np.ones(count_p), None)
         flat_v, flat_p = vehicle_distance.ravel(), pedestrian_distance.ravel()
-        by_vehicle = self.vehicles.decide_distances(flat_v, flat_p)
-        by_pedestrian = self.pedestrians.decide_distances(flat_v, flat_p)
+        own_v = None if vehicle_u_crash is None else np.repeat(vehicle_u_crash, count_p)
+        own_p = None if pedestrian_u_crash is None else np.tile(pedestrian_u_crash, count_v)
+        by_vehicle = self.vehicles.decide_distances(flat_v, flat_p, own_v)
+        by_pedestrian = self.pedestrians.decide_distances(flat_v, flat_p, own_p)
         owner_v, owner_p = np.divmod(np.arange(count_v * count_p), count_p)
         gap = np.abs(by_vehicle.vehicle_time - by_vehicle.pedestrian_time)
         interesting = by_vehicle.interesting
