@@ -36,11 +36,13 @@ import numpy as np
 from chicken_traffic.controller import ChickenController, agent_controllers
 from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.fit import filter_observations, observations_from_columns
+from chicken_traffic.penalties import draw_penalty
 from chicken_traffic.safety import BRAKE, EMERGENCY, EnvelopeDecision, envelope
 
 OBSERVATION_COLUMNS = (
     "subject", "crossing", "time_s", "pedestrian_distance_m", "vehicle_distance_m", "pedestrian_boxes", "vehicle_boxes",
     "game_boxes", "interesting", "pedestrian_action", "vehicle_action", "pedestrian_yield_prob", "vehicle_yield_prob",
+    "pedestrian_u_crash",
 )
 SAFETY_MODES = ("envelope", "none")
 PAPER_INTERESTING_SHARE = 572 / 5773
@@ -51,7 +53,8 @@ PAPER_PEDESTRIAN_WIN_RATE = 0.57
 def default_config() -> dict[str, Any]:
     """Every setting of the simulated experiment and its default (the paper's numbers)."""
     return {
-        "u_crash": 3.0,  # s, the pedestrians' penalty
+        "u_crash": 3.0,  # s, the pedestrians' penalty (the median of theirs where u_crash_sigma > 0)
+        "u_crash_sigma": 0.0,  # > 0: each subject draws its own penalty, log U ~ Normal(log u_crash, sigma)
         "vehicle_u_crash": 100.0,  # s, the pod's
         "subjects": 27,
         "crossings": 20,
@@ -113,6 +116,9 @@ def _settings(config: Mapping[str, Any] | None) -> dict[str, Any]:
     for name in ("band_margin_m", "stop_margin_m"):
         if isinstance(settings[name], bool) or not isinstance(settings[name], (int, float)) or not 0 <= settings[name] < math.inf:
             raise ChickenInputError(f"{name} must be a number >= 0, got {settings[name]!r}")
+    sigma = settings["u_crash_sigma"]
+    if isinstance(sigma, bool) or not isinstance(sigma, (int, float)) or not 0 <= sigma <= 10:
+        raise ChickenInputError(f"u_crash_sigma must be a number in [0, 10] (of the natural log), got {sigma!r}")
     if settings["safety"] not in SAFETY_MODES:
         raise ChickenInputError(f"safety must be one of {', '.join(SAFETY_MODES)}, got {settings['safety']!r}")
     if not 0 < settings["slow_multiplier"] <= 1:
@@ -151,8 +157,9 @@ def _crossings(cfg: Mapping[str, Any]) -> Iterator[Crossing]:
     vehicle, pedestrian = agent_controllers(cfg["vehicle_u_crash"], cfg["u_crash"], beliefs="own",
                                             vehicle_seed=int(seeds[1]), pedestrian_seed=int(seeds[0]), **shared)
     vehicle_start = np.full(cfg["subjects"], float(cfg["vehicle_start_m"]))
+    penalties = subject_penalties(cfg)
     for index in range(cfg["crossings"]):
-        rows, arrival, aborted, emergency = _play_crossing(cfg, rng, pedestrian, vehicle, vehicle_start, index)
+        rows, arrival, aborted, emergency = _play_crossing(cfg, rng, pedestrian, vehicle, vehicle_start, index, penalties)
         pedestrian_at, vehicle_at = arrival
         both_arrived = np.isfinite(pedestrian_at) & np.isfinite(vehicle_at)
         gap = np.abs(np.where(both_arrived, pedestrian_at, 0.0) - np.where(both_arrived, vehicle_at, np.inf))
@@ -163,9 +170,20 @@ def _crossings(cfg: Mapping[str, Any]) -> Iterator[Crossing]:
         vehicle_start = np.clip(vehicle_start + np.where(won, -1.0, 1.0) * cfg["feedback_step_m"], low, high)
 
 
+def subject_penalties(cfg: Mapping[str, Any]) -> np.ndarray | None:
+    """Each subject's own penalty (s) where ``u_crash_sigma`` > 0: one lognormal draw with median
+    ``u_crash`` (``chicken_traffic.penalties``, seeded by the seed and the subject); None: all ``u_crash``."""
+    if cfg["u_crash_sigma"] == 0:
+        return None
+    spec = {"distribution": "lognormal", "median": float(cfg["u_crash"]), "sigma": float(cfg["u_crash_sigma"])}
+    return np.array([draw_penalty(spec, cfg["seed"], "pedestrian", f"subject{i}") for i in range(cfg["subjects"])])
+
+
 def _play_crossing(cfg: Mapping[str, Any], rng: np.random.Generator, pedestrian: ChickenController, vehicle: ChickenController,
-                   vehicle_start: np.ndarray, index: int) -> tuple[dict[str, np.ndarray], tuple[np.ndarray, np.ndarray], np.ndarray, np.ndarray]:
-    """Step one crossing of all subjects to its end; returns the pedestrians' decision rows, the
+                   vehicle_start: np.ndarray, index: int, penalties: np.ndarray | None = None
+                   ) -> tuple[dict[str, np.ndarray], tuple[np.ndarray, np.ndarray], np.ndarray, np.ndarray]:
+    """Step one crossing of all subjects to its end (``penalties``: each subject's own, or None for
+    ``u_crash``); returns the pedestrians' decision rows, the
     (pedestrian, vehicle) arrival times at the conflict point (inf: never arrived), and which
     crossings the envelope stopped (at all, and with an emergency stop)."""
     subjects, dt = cfg["subjects"], cfg["decision_period_s"]
@@ -182,10 +200,11 @@ def _play_crossing(cfg: Mapping[str, Any], rng: np.random.Generator, pedestrian:
         approaching = (distance > 0) & ~aborted
         conflict = approaching[0] & approaching[1]
         vehicle_distance, pedestrian_distance = (np.where(conflict, d, np.nan) for d in (distance[1], distance[0]))
-        ped = pedestrian.decide_distances(vehicle_distance, pedestrian_distance)
+        ped = pedestrian.decide_distances(vehicle_distance, pedestrian_distance, penalties)
         car = vehicle.decide_distances(vehicle_distance, pedestrian_distance)
         walking = approaching[0]
-        blocks.append(_rows(index, time, distance, ped, car, walking, cfg["pedestrian_box"]))
+        own = np.full(subjects, float(cfg["u_crash"])) if penalties is None else penalties
+        blocks.append(_rows(index, time, distance, ped, car, walking, cfg["pedestrian_box"], own))
         if cfg["safety"] == "envelope":
             # a stop by the envelope is the dead-man's handle: the crossing is aborted, a pedestrian loss
             state = _envelope(cfg, distance, speed, fast[1] * car.speed_multiplier).state
@@ -219,7 +238,8 @@ def _envelope(cfg: Mapping[str, Any], distance: np.ndarray, speed: np.ndarray, c
                     max_decel_mps2=cfg["max_decel_mps2"], stop_margin_m=cfg["stop_margin_m"])
 
 
-def _rows(index: int, time: float, distance: np.ndarray, ped: Any, car: Any, walking: np.ndarray, pedestrian_box: float) -> dict[str, np.ndarray]:
+def _rows(index: int, time: float, distance: np.ndarray, ped: Any, car: Any, walking: np.ndarray, pedestrian_box: float,
+          penalties: np.ndarray) -> dict[str, np.ndarray]:
     """The decision rows of the subjects still walking to the conflict point; a vehicle that
     has passed it has a negative distance and box count -1."""
     subjects = np.flatnonzero(walking)
@@ -237,6 +257,7 @@ def _rows(index: int, time: float, distance: np.ndarray, ped: Any, car: Any, wal
         "vehicle_action": car.action[subjects],
         "pedestrian_yield_prob": ped.pedestrian_yield_prob[subjects],
         "vehicle_yield_prob": car.vehicle_yield_prob[subjects],
+        "pedestrian_u_crash": penalties[subjects],
     }
 
 

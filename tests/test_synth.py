@@ -2,16 +2,19 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import sys
 
 import numpy as np
 import pytest
 
+from chicken_traffic import solve
 from chicken_traffic.cli import main
 from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.experiment import collect_rows, simulate, summarise
 from chicken_traffic.fit import read_observations
+from chicken_traffic.solver import Y
 
 from interrupt import interrupt_when_stderr_shows
 
@@ -159,3 +162,26 @@ def test_the_pod_is_stopped_where_it_could_no_longer_stop_short_of_the_pedestria
         last = rows["vehicle_distance_m"][rows["subject"] == subject][-1]  # its last decision: the stop
         assert 0.26 <= last < 0.55, (subject, last)
     assert not (crossing.pedestrian_won | crossing.crashed)[stopped].any()
+
+
+def test_subjects_drawn_from_a_lognormal_each_play_their_own_penalty(tmp_path, capsys):
+    """``synth --u-crash 10 --u-crash-sigma 0.7``: each subject one draw, its games that penalty's."""
+    out = tmp_path / "population.csv"
+    assert main(["synth", "--u-crash", "10", "--u-crash-sigma", "0.7", "--subjects", "400", "--crossings", "2", "--seed", "2",
+                 "--out", str(out)]) == 0
+    assert len(read_observations(out)) > 0  # the fit reads it, the extra column too
+    with open(out, newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    own = {}
+    for row in rows:
+        own.setdefault(row["subject"], set()).add(row["pedestrian_u_crash"])
+    assert all(len(values) == 1 for values in own.values())  # drawn once per subject
+    logs = np.log([float(next(iter(v))) for v in own.values()])
+    # 400 subjects: standard errors 0.035 (median of the log) and 0.025 (its sd)
+    assert np.median(logs) == pytest.approx(np.log(10.0), abs=0.12)
+    assert np.std(logs) == pytest.approx(0.7, abs=0.08)
+    games = [r for r in rows if r["interesting"] == "true"]
+    assert len(games) > 20
+    for row in games:
+        n, u = int(row["game_boxes"]), float(row["pedestrian_u_crash"])
+        assert float(row["pedestrian_yield_prob"]) == pytest.approx(solve(u, n + 1).yield_prob[n, n, Y], rel=1e-4, abs=1e-6)

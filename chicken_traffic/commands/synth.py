@@ -21,6 +21,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "OUT.summary.json with the share of interesting states and the pedestrian win rate.",
     )
     parser.add_argument("--u-crash", type=float, default=3.0, metavar="SECONDS", help="the pedestrians' penalty (default 3)")
+    parser.add_argument("--u-crash-sigma", type=float, default=0.0, metavar="SIGMA",
+                        help="> 0: subjects differ, each drawing its own penalty once from a lognormal with median --u-crash "
+                        "and this sigma of the natural log (default 0: all --u-crash)")
     parser.add_argument("--vehicle-u-crash", type=float, default=100.0, metavar="SECONDS", help="the vehicle's penalty (default 100)")
     parser.add_argument("--subjects", type=int, default=27, help="number of subjects (default 27)")
     parser.add_argument("--crossings", type=int, default=20, help="crossings per subject (default 20)")
@@ -39,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.out.suffix.lower() not in (".csv", ".parquet"):
         raise ChickenInputError(f"--out {args.out} must end in .csv or .parquet")
-    config = {"u_crash": args.u_crash, "vehicle_u_crash": args.vehicle_u_crash, "subjects": args.subjects,
+    config = {"u_crash": args.u_crash, "u_crash_sigma": args.u_crash_sigma, "vehicle_u_crash": args.vehicle_u_crash, "subjects": args.subjects,
               "crossings": args.crossings, "seed": args.seed, "safety": args.safety}
     for text in args.set:
         key, value = parse_setting(text)
