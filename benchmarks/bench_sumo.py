@@ -5,8 +5,10 @@ Measures, on the same traffic:
 - SUMO + subscriptions: the floor plus reading what the runner reads, with no Python work on it;
 - the runner with ``sumo-default`` vehicles (observation, pairing and recording, no commands);
 - the runner with ``chicken`` vehicles and pedestrians (batch decisions and speed commands);
-each through libsumo and through TraCI. Prints steps per second, the real-time factor (simulated
-seconds per wall second) and the ratios. Target: chicken at most 1.5x plain SUMO.
+each through libsumo and through TraCI; and through libsumo a population run, chicken with every
+agent drawing its own penalty (lognormal pedestrians around 3 s, vehicles around 100 s). Prints steps
+per second, the real-time factor (simulated seconds per wall second) and the ratios. Targets: chicken
+at most 1.5x plain SUMO; the population run at most 1.2x the single-penalty chicken run.
 Only the stepping loop is timed (SUMO's start-up and the output writing after it are not).
 """
 
@@ -26,6 +28,9 @@ from chicken_traffic.sumo.conflicts import build_conflict_map  # noqa: E402
 from chicken_traffic.sumo.nets import resolve_net  # noqa: E402
 from chicken_traffic.sumo.runner import PERSON_VARIABLES, VEHICLE_VARIABLES, Run, sumo_command, tc  # noqa: E402
 from chicken_traffic.sumo.scenario import load_scenario  # noqa: E402
+
+POPULATION = {"penalties.pedestrian_s": {"distribution": "lognormal", "median": 3.0, "sigma": 0.8},
+              "penalties.vehicle_s": {"distribution": "lognormal", "median": 100.0, "sigma": 0.5}}
 
 
 def plain_sumo(scenario, conflicts, out: Path, traci: bool, observe: bool = False) -> float:
@@ -77,11 +82,15 @@ def main() -> int:
             walls[interface, "plain SUMO"] = plain_sumo(scenario, conflicts, Path(scratch) / f"plain-{interface}", traci)
             walls[interface, "SUMO + subscriptions"] = plain_sumo(scenario, conflicts, Path(scratch) / f"observed-{interface}",
                                                                   traci, observe=True)
-            for policy in ("sumo-default", "chicken"):
-                run = Run(scenario, policy, "chicken", Path(scratch) / f"{policy}-{interface}", progress=False,
+            runs = [("sumo-default", scenario), ("chicken", scenario)]
+            if not traci:
+                runs.append(("chicken, population", scenario.with_overrides(**POPULATION)))
+            for name, setup in runs:
+                policy = name.split(",")[0]
+                run = Run(setup, policy, "chicken", Path(scratch) / f"{policy}-{interface}-{len(walls)}", progress=False,
                           conflicts=conflicts, traci=traci)
                 summary = run.execute()
-                walls[interface, f"runner, {policy}"] = summary["wall_seconds"]
+                walls[interface, f"runner, {name}"] = summary["wall_seconds"]
                 agents = agents or summary
             print(f"{interface}: done", file=sys.stderr)
     print(f"{scenario.name}: {steps} steps of {scenario['step_length_s']:g} s, seed {scenario['seed']}, "
@@ -92,6 +101,8 @@ def main() -> int:
         print(f"{interface:9s}  {name:22s}  {wall:7.2f}  {steps / wall:8.1f}  {scenario['duration_s'] / wall:11.1f}  {ratio:7.2f}x")
     chicken = walls["libsumo", "runner, chicken"] / walls["libsumo", "plain SUMO"]
     print(f"chicken / plain SUMO (libsumo): {chicken:.2f}x  (target <= 1.5x: {'met' if chicken <= 1.5 else 'not met'})")
+    population = walls["libsumo", "runner, chicken, population"] / walls["libsumo", "runner, chicken"]
+    print(f"population / single penalty (libsumo): {population:.2f}x  (target <= 1.2x: {'met' if population <= 1.2 else 'not met'})")
     if not args.no_traci:
         for name in ("plain SUMO", "runner, chicken"):
             print(f"TraCI / libsumo, {name}: {walls['traci', name] / walls['libsumo', name]:.2f}x")

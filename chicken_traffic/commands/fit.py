@@ -28,6 +28,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="inferred actions: SLOW below this walking speed (default: halfway between SLOW and FAST, 0.3)")
     parser.add_argument("--u-bounds", type=float, nargs=2, default=(0.6, 1e6), metavar=("LOW", "HIGH"),
                         help="search range of the penalty in seconds (default 0.6 1e6)")
+    parser.add_argument("--population", action="store_true",
+                        help="also fit the distribution of penalties across subjects (log U ~ Normal(log median, sigma)): "
+                        "report.json's population entry, population_subjects.csv and the population figure")
     parser.add_argument("--no-plots", action="store_true", help="numbers only (no matplotlib needed)")
     parser.set_defaults(func=run)
 
@@ -46,7 +49,17 @@ def run(args: argparse.Namespace) -> int:
         fit.write_json(args.out / "report.json", {"complete": False, "filter_counts": counts, "data": [str(p) for p in args.data]})
         print(f"interrupted: wrote {args.out / 'report.json'} (incomplete: filter counts only)", file=sys.stderr)
         return 130
-    written = fit.write_fit_outputs(result, counts, args.out, args.pedestrian_box, plots=not args.no_plots, data=[str(p) for p in args.data])
+    extra = {"data": [str(p) for p in args.data]}
+    population = None
+    if args.population:
+        from chicken_traffic.population import fit_population
+
+        population = fit_population(kept.subject, fit.fitted_state(kept, args.state), kept.slow, tuple(args.u_bounds))
+        population_files = _write_population(population, args.out, plots=not args.no_plots)
+        extra["population"] = {**population.report(), "files": [p.name for p in population_files]}
+    written = fit.write_fit_outputs(result, counts, args.out, args.pedestrian_box, plots=not args.no_plots, **extra)
+    if population is not None:
+        written += population_files
     low, high = ("open" if result.lower_open else f"{result.ci95[0]:.3g}"), ("open" if result.upper_open else f"{result.ci95[1]:.3g}")
     verdict = f"U_crash = {result.u_crash_mle:.3g} s, 95% interval [{low}, {high}]" if result.signal else \
         f"no signal: the best penalty ({result.u_crash_mle:.3g} s) explains the actions no better than a constant yield probability"
@@ -54,6 +67,24 @@ def run(args: argparse.Namespace) -> int:
     for path in written:
         print(path)
     return 0
+
+
+def _write_population(population, out: Path, plots: bool) -> list[Path]:
+    """Each subject's posterior mean penalty as CSV, and the population figure."""
+    import csv
+
+    from chicken_traffic.population import plot_population
+
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "population_subjects.csv"
+    with path.open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["subject", "posterior_mean_u_crash_s"])
+        writer.writerows([str(s), f"{u:.6g}"] for s, u in zip(population.subjects.tolist(), population.posterior_mean_s.tolist()))
+    median = "open" if population.median_ci95[0] is None else f"{population.median_ci95[0]:.3g}"
+    print(f"population ({population.status}): median {population.median_s:.3g} s (95% from {median}), sigma {population.sigma:.2g}, "
+          f"likelihood ratio against one shared penalty {population.likelihood_ratio_vs_single:.2f}")
+    return [path, *(plot_population(population, out) if plots else [])]
 
 
 def _progress_bar():
