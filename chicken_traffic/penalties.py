@@ -32,7 +32,7 @@ Penalty = float | dict[str, Any]
 def _positive(name: str, value: Any) -> float:
     ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
     if not ok or not 0 < value <= PENALTY_LIMIT:
-        raise ChickenInputError(f"{name} must be a number in (0, {PENALTY_LIMIT:g}] s, got {value!r}")
+        raise ChickenInputError(f"{name} must be a number in (0, {PENALTY_LIMIT:g}], got {value!r}")
     return float(value)
 
 
