@@ -25,8 +25,10 @@ from chicken_traffic.sumo.geometry import CrossingPath, arc_lengths, points_at
 from chicken_traffic.sumo.nets import crossings as read_crossings
 
 
-PATH_TIE_M = 1e-3
-"""Ways over a junction whose lengths differ by less than this (m) are equally short."""
+PATH_TIE_M = 1.0
+"""Ways over a junction whose lengths differ by less than this (m) count as equally short: SUMO's
+router measures walking areas its own way, and on a real net two ways round a junction often differ
+by centimetres of geometry (the OSM test net's diagonals: 26.62 m either way)."""
 
 
 @dataclass(frozen=True)
@@ -144,7 +146,7 @@ class ConflictMap:
         if key not in self._over:
             from_start, to_goal = self._costs(start), self._costs(goal)
             best = from_start.get(goal, math.inf)
-            found = sorted((from_start[area], crossing) for area in from_start for crossing, other, cost in self.links[area]
+            found = sorted((from_start[area], crossing) for area in from_start for crossing, other, cost in self.links.get(area, ())
                            if other in to_goal and from_start[area] + cost + to_goal[other] <= best + PATH_TIE_M)
             self._over[key] = tuple(dict.fromkeys(crossing for _, crossing in found))
         return self._over[key]

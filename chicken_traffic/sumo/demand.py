@@ -48,7 +48,84 @@ def _vtypes(scenario: Scenario, pedestrian_ignores_vehicles: bool) -> list[ET.El
 
 
 def _edges(conflicts: ConflictMap, vclass: str) -> list[str]:
-    return sorted(e.getID() for e in conflicts.net.getEdges(withInternal=False) if e.allows(vclass))
+    """Where random trips of ``vclass`` start and end: the edges of the largest part of the net in
+    which every edge reaches every other (a real net has dead ends, one-way stubs and islands from
+    which no route leads back; a trip there would never arrive). A net without such a part (a single
+    street, every edge one way through) keeps all its edges."""
+    net = conflicts.net
+    edges = [e for e in net.getEdges(withInternal=False) if e.allows(vclass)]
+    if vclass == "pedestrian":
+        parts = _walkable_parts(conflicts, edges)
+    else:
+        parts = _strongly_connected([e.getID() for e in edges], {
+            e.getID(): [o.getID() for o in e.getOutgoing() if o.allows(vclass)] for e in edges})
+    largest = max(parts, key=len) if parts else set()
+    return sorted(largest) if len(largest) > 1 else sorted(e.getID() for e in edges)
+
+
+def _strongly_connected(nodes: list[str], successors: dict[str, list[str]]) -> list[set[str]]:
+    """Strongly connected components of a directed graph (Kosaraju, iterative: city nets are deep)."""
+    order, seen = [], set()
+    for start in nodes:
+        if start in seen:
+            continue
+        seen.add(start)
+        stack = [(start, iter(successors.get(start, ())))]
+        while stack:
+            node, children = stack[-1]
+            child = next((c for c in children if c not in seen and c in successors), None)
+            if child is None:
+                order.append(node)
+                stack.pop()
+            else:
+                seen.add(child)
+                stack.append((child, iter(successors[child])))
+    predecessors: dict[str, list[str]] = {node: [] for node in nodes}
+    for node, children in successors.items():
+        for child in children:
+            if child in predecessors:
+                predecessors[child].append(node)
+    parts, assigned = [], set()
+    for start in reversed(order):
+        if start in assigned:
+            continue
+        part, stack = set(), [start]
+        assigned.add(start)
+        while stack:
+            node = stack.pop()
+            part.add(node)
+            for parent in predecessors[node]:
+                if parent not in assigned:
+                    assigned.add(parent)
+                    stack.append(parent)
+        parts.append(part)
+    return parts
+
+
+def _walkable_parts(conflicts: ConflictMap, edges: list) -> list[set[str]]:
+    """Sidewalks joined by the walking areas at their ends and the crossings between those (people
+    walk every sidewalk both ways, so connected is enough)."""
+    parent: dict[str, str] = {}
+
+    def root(item: str) -> str:
+        while parent.setdefault(item, item) != item:
+            parent[item] = parent[parent[item]]
+            item = parent[item]
+        return item
+
+    for edge in edges:
+        root(edge.getID())
+        for node in (edge.getFromNode().getID(), edge.getToNode().getID()):
+            area = conflicts.walking_areas.get((edge.getID(), node))
+            if area:
+                parent[root(edge.getID())] = root(area)
+    for area, links in conflicts.links.items():
+        for _, other, _ in links:
+            parent[root(area)] = root(other)
+    parts: dict[str, set[str]] = {}
+    for edge in edges:
+        parts.setdefault(root(edge.getID()), set()).add(edge.getID())
+    return list(parts.values())
 
 
 def _vehicle_depart_pos(conflicts: ConflictMap, route: list[str], distance: float) -> float | None:

@@ -1,4 +1,5 @@
-"""The networks of ``sumo_nets/``: plain-XML sources built with the wheel's netconvert or netgenerate.
+"""The networks of ``sumo_nets/``: plain-XML sources built with the wheel's netconvert or netgenerate,
+or an OpenStreetMap extract with its netconvert configuration (``.netccfg``), as a user brings a city.
 
 Builds are cached in ``sumo_nets/build/`` under a key of the sources' bytes, the build options and
 the SUMO version, so a changed source or a new SUMO rebuilds and an unchanged one never does.
@@ -20,25 +21,45 @@ SOURCES_DIR = Path(__file__).resolve().parents[2] / "sumo_nets"
 
 NETCONVERT_OPTIONS = ["--walkingareas", "--no-turnarounds", "--no-warnings", "--offset.disable-normalization"]
 NETGENERATE_OPTIONS = ["--no-warnings"]
+CONFIGURED_OPTIONS = ["--no-warnings"]
+"""For a ``.netccfg``: its own settings hold everything else."""
 
 NETS = {
     "openpodcar": "the paper's experiment: one orthogonal crossing, pod limited to 0.2 m/s",
     "crosswalk": "an urban two-way street with a mid-block zebra crossing, 50 km/h",
     "grid": "a 7x7 city grid, 100 m blocks, sidewalks and a crossing on every arm",
+    "city": "a hand-written OSM extract through netconvert: a curved two-lane street, signals, a zebra, a one-way lane",
 }
 """Every net of ``sumo_nets/`` and what it is."""
 
 
 def source_files(name: str, sources_dir: Path = SOURCES_DIR) -> list[Path]:
-    """The plain-XML sources of net ``name``: ``.nod/.edg/.con.xml`` or one ``.netgcfg``."""
+    """The sources of net ``name``: ``.nod/.edg/.con.xml``, one ``.netgcfg``, or a ``.netccfg`` and
+    the input files it names (an ``.osm`` extract)."""
     files = [sources_dir / f"{name}.{kind}.xml" for kind in ("nod", "edg", "con")]
-    generated = sources_dir / f"{name}.netgcfg"
+    generated, configured = sources_dir / f"{name}.netgcfg", sources_dir / f"{name}.netccfg"
     if generated.exists():
         return [generated]
+    if configured.exists():
+        return [configured, *_configured_inputs(configured)]
     present = [path for path in files if path.exists()]
     if not present or not files[0].exists() or not files[1].exists():
         raise ChickenInputError(f"net {name!r} has no sources in {sources_dir}; known nets: {', '.join(NETS)}")
     return present
+
+
+def _configured_inputs(config: Path) -> list[Path]:
+    """The input files a netconvert configuration names (relative to it), each of which must exist."""
+    try:
+        root = ET.parse(config).getroot()
+    except ET.ParseError as exc:
+        raise ChickenInputError(f"netconvert configuration {config} is not readable XML: {exc}") from None
+    inputs = [config.parent / value for element in root.iter() if element.tag.endswith("-files") and element.get("value")
+              for value in element.get("value").split(",")]
+    missing = [str(path) for path in inputs if not path.is_file()]
+    if not inputs or missing:
+        raise ChickenInputError(f"netconvert configuration {config} names no input files or missing ones: {', '.join(missing) or 'none'}")
+    return inputs
 
 
 def build_net(name: str, sources_dir: Path = SOURCES_DIR, cache_dir: Path | None = None) -> Path:
@@ -47,7 +68,7 @@ def build_net(name: str, sources_dir: Path = SOURCES_DIR, cache_dir: Path | None
     key = hashlib.sha256(backend.version().encode())
     for path in sources:
         key.update(path.name.encode() + b"\0" + path.read_bytes())
-    key.update(" ".join(NETCONVERT_OPTIONS + NETGENERATE_OPTIONS).encode())
+    key.update(" ".join(NETCONVERT_OPTIONS + NETGENERATE_OPTIONS + CONFIGURED_OPTIONS).encode())
     cache_dir = cache_dir or sources_dir / "build"
     target = cache_dir / f"{name}-{key.hexdigest()[:12]}.net.xml"
     if target.exists():
@@ -56,6 +77,8 @@ def build_net(name: str, sources_dir: Path = SOURCES_DIR, cache_dir: Path | None
     partial = target.with_suffix(f".{os.getpid()}.tmp")
     if sources[0].suffix == ".netgcfg":
         command = [backend.binary("netgenerate"), "-c", str(sources[0]), *NETGENERATE_OPTIONS]
+    elif sources[0].suffix == ".netccfg":
+        command = [backend.binary("netconvert"), "-c", str(sources[0]), *CONFIGURED_OPTIONS]
     else:
         flags = {".nod.xml": "-n", ".edg.xml": "-e", ".con.xml": "-x"}
         command = [backend.binary("netconvert"), *NETCONVERT_OPTIONS]
@@ -72,7 +95,7 @@ def build_net(name: str, sources_dir: Path = SOURCES_DIR, cache_dir: Path | None
 
 def resolve_net(net: str, sources_dir: Path = SOURCES_DIR) -> Path:
     """A net name of ``sumo_nets/`` (built on demand) or a path to an existing ``.net.xml``."""
-    if net in NETS or (sources_dir / f"{net}.nod.xml").exists() or (sources_dir / f"{net}.netgcfg").exists():
+    if net in NETS or any((sources_dir / f"{net}{suffix}").exists() for suffix in (".nod.xml", ".netgcfg", ".netccfg")):
         return build_net(net, sources_dir)
     path = Path(net)
     if path.suffixes[-2:] != [".net", ".xml"]:

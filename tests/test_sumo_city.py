@@ -1,0 +1,105 @@
+"""A city the way a user brings one: an OSM extract through netconvert (sumo_nets/city.osm with
+sumo_nets/city.netccfg), random trips, run without edits."""
+
+import math
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from chicken_traffic.sumo import backend, nets
+from chicken_traffic.sumo.conflicts import build_conflict_map
+from chicken_traffic.sumo.demand import _edges
+from chicken_traffic.sumo.pairing import PairFinder, Person
+from chicken_traffic.sumo.runner import simulate
+from chicken_traffic.sumo.scenario import load_scenario
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+
+
+@pytest.fixture(scope="module")
+def city(tmp_path_factory):
+    net = nets.build_net("city", cache_dir=tmp_path_factory.mktemp("nets"))
+    return net, build_conflict_map(net)
+
+
+def test_the_osm_extract_builds_with_signals_a_zebra_and_crossings_on_curved_multi_lane_roads(city):
+    net, _ = city
+    root = ET.parse(net).getroot()
+    kinds = {j.get("id"): j.get("type") for j in root.iter("junction") if not j.get("id").startswith(":")}
+    assert kinds["3"] == "traffic_light" and kinds["20"] == "priority"  # the signals and the zebra node
+    crossings = nets.crossings(net)
+    assert {":20_c0", ":20_c1"} <= set(crossings) and sum(c.startswith(":3_") for c in crossings) == 4
+    main_street = [e for e in root.iter("edge") if e.get("id", "").startswith("100#")]
+    assert all(sum(1 for lane in e.iter("lane") if lane.get("allow") != "pedestrian") == 2 for e in main_street)  # two lanes
+    curved = [e for e in main_street if len(e.find("lane").get("shape").split()) > 2]
+    assert curved, "the main street bends"
+
+
+def test_a_conflict_at_every_crossing_a_vehicle_route_meets(city):
+    """From the net file itself: every crossing over a drivable edge has conflicts in the tables."""
+    net, conflicts = city
+    drivable = {e.getID() for e in conflicts.net.getEdges(withInternal=False) if e.allows("passenger")}
+    expected = {c for c, crossed in nets.crossings(net).items() if drivable & set(crossed)}
+    tabled = {c.crossing for table in (conflicts.approach, conflicts.internal, conflicts.exit) for found in table.values() for c in found}
+    assert expected and tabled == expected
+
+
+def test_random_trips_start_and_end_where_every_other_edge_can_be_reached(city):
+    """The demand's edges form one strongly connected part: SUMO routes every pair of them."""
+    _, conflicts = city
+    edges = _edges(conflicts, "passenger")
+    net = conflicts.net
+    assert 0 < len(edges) < sum(1 for e in net.getEdges(withInternal=False) if e.allows("passenger"))  # dead ends left out
+    rng = np.random.default_rng(0)
+    for _ in range(40):
+        start, end = rng.choice(edges, size=2, replace=False)
+        path, _ = net.getShortestPath(net.getEdge(str(start)), net.getEdge(str(end)), vClass="passenger")
+        assert path is not None, (start, end)
+
+
+def test_every_crossing_sumo_walks_in_the_city_was_foreseen(city, tmp_path):
+    net_path, conflicts = city
+    walkable = _edges(conflicts, "pedestrian")
+    rng = np.random.default_rng(3)
+    routes = ET.Element("routes")
+    for index in range(150):
+        start, end = rng.choice(walkable, size=2, replace=False)
+        person = ET.SubElement(routes, "person", id=f"p{index}", depart=f"{index:.1f}", departPos="random")
+        ET.SubElement(person, "walk", {"from": str(start), "to": str(end), "arrivalPos": "random"})
+    routes_path = tmp_path / "walks.rou.xml"
+    ET.ElementTree(routes).write(routes_path)
+    sim = backend.simulator()
+    sim.start([backend.binary("sumo"), "-n", str(net_path), "-r", str(routes_path), "--end", "600", "--no-step-log", "true",
+               "--no-warnings", "true"])
+    finder, persons, foreseen, last_road, walked, missed = PairFinder(conflicts, scenario=None), {}, {}, {}, 0, []
+    try:
+        while sim.simulation.getTime() < 600:
+            sim.simulationStep()
+            for person_id in sim.person.getIDList():
+                person = persons.setdefault(person_id, Person(tuple(sim.person.getEdges(person_id))))
+                road, (x, y) = sim.person.getRoadID(person_id), sim.person.getPosition(person_id)
+                ahead = finder._person_crossings(person, road, sim.person.getNextEdge(person_id), x, y,
+                                                 math.radians(sim.person.getAngle(person_id)))
+                if not road.startswith(":"):
+                    foreseen[person_id] = ahead
+                elif road in conflicts.crossing_junction and last_road.get(person_id) != road:
+                    walked += 1
+                    if road not in foreseen.get(person_id, ()):
+                        missed.append((person_id, road, foreseen.get(person_id)))
+                last_road[person_id] = road
+    finally:
+        sim.close()
+    assert walked > 50
+    assert missed == []
+
+
+def test_the_city_scenario_runs_with_chicken_and_with_sumo_s_own_vehicles(tmp_path):
+    scenario = load_scenario(SCENARIOS / "city.toml").with_overrides(duration_s=300.0)
+    chicken = simulate(scenario, "chicken", "chicken", tmp_path / "chicken", progress=False, decisions=False)
+    own = simulate(scenario, "sumo-default", "chicken", tmp_path / "own", progress=False, decisions=False)
+    for summary in (chicken, own):
+        assert summary["complete"] and summary["vehicles_completed"] > 10 and summary["pedestrians_completed"] > 30
+    assert chicken["games_played"] > 20
+    assert chicken["collisions_vehicle_at_fault"] == 0
