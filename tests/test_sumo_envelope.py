@@ -158,3 +158,24 @@ def test_on_a_mid_block_zebra_the_envelope_does_not_hand_the_car_back_to_sumos_y
     sumo = simulate(scenario, "sumo-default", "assertive", tmp_path / "sumo", progress=False)
     (yielded,) = rows(tmp_path / "sumo" / "interactions.csv")
     assert float(yielded["vehicle_min_speed_mps"]) < 12.0 and sumo["collisions"] == 0
+
+
+def test_measured_extents_are_kept_for_the_next_run_and_measured_again_when_anything_changes(tmp_path, monkeypatch):
+    from chicken_traffic.sumo import pairing
+
+    monkeypatch.setattr(pairing, "EXTENTS_DIR", tmp_path)
+    monkeypatch.setattr(pairing, "_EXTENTS_IN_MEMORY", {})
+    scenario = load_scenario(SCENARIOS / "crosswalk.toml")
+    first = PairFinder(build_conflict_map(resolve_net("crosswalk")), scenario)
+    conflicts = [c for found in first.conflicts.approach.values() for c in found]
+    measured = [first.extents(c) for c in conflicts]
+    assert first._measured == len({c.geometry.name for c in conflicts}) > 0
+    first.save_extents()
+    (kept,) = tmp_path.glob("*.json")
+    pairing._EXTENTS_IN_MEMORY.clear()  # as a new process: read from the file
+    again = PairFinder(build_conflict_map(resolve_net("crosswalk")), scenario)
+    assert [again.extents(c) for c in [c for found in again.conflicts.approach.values() for c in found]] == measured
+    assert again._measured == 0
+    wider = PairFinder(again.conflicts, scenario.with_overrides(**{"envelope.band_margin_m": 1.5}))
+    assert wider._store != again._store and wider.extents(conflicts[0]) != measured[0]
+    assert wider._measured == 1 and kept.exists()

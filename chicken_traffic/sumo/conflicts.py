@@ -13,6 +13,7 @@ two edges share, through its walking areas and crossings only, walked in either 
 
 from __future__ import annotations
 
+import hashlib
 import heapq
 import math
 from dataclasses import dataclass, field, replace
@@ -78,6 +79,8 @@ class ConflictMap:
     losing it against other vehicles."""
     net: object = None
     """The sumolib net (read with internal edges and pedestrian connections)."""
+    digest: str = ""
+    """A digest of the net file's bytes (what cached per-net results are keyed by)."""
     walking_areas: dict[tuple[str, str], str] = field(default_factory=dict)
     """(sidewalk edge, junction) -> the walking area where that edge's sidewalk meets the junction."""
     links: dict[str, list[tuple[str, str, float]]] = field(default_factory=dict)
@@ -244,8 +247,9 @@ def build_conflict_map(net_path: Path) -> ConflictMap:
     roads_in = lambda node_id: [e for e in net.getNode(node_id).getIncoming() if e.getFunction() == "" and e.allows("passenger")]
     mid_block = frozenset(node_id for node_id in by_node if len(roads_in(node_id)) <= 2)
     crossing_junction = {crossing_id: node_id for node_id, found in by_node.items() for crossing_id, _, _ in found}
+    digest = hashlib.sha256(Path(net_path).read_bytes()).hexdigest()[:16]
     table = ConflictMap(crossing_ids=sorted(crossing_edges), net=net, reach=reach, ends=ends, junctions=junctions,
-                        crossing_junction=crossing_junction, mid_block=mid_block)
+                        crossing_junction=crossing_junction, mid_block=mid_block, digest=digest)
     _add_walking_areas(table, net)
     for edge in net.getEdges(withInternal=False):
         node_crossings = by_node.get(edge.getToNode().getID())
@@ -294,7 +298,8 @@ def _add_path(table: ConflictMap, lane, connection, net, node_crossings) -> None
                 at, heading = points_at(shape_points, arc_lengths(shape_points), np.array([offset]))
                 point, direction = (float(at[0, 0]), float(at[0, 1])), (float(heading[0, 0]), float(heading[0, 1]))
                 station = _intersection(polyline, shape[0], shape[-1])
-                geometry = CrossingPath(polyline, shape, half_width, float(station if station is not None else s))
+                geometry = CrossingPath(polyline, shape, half_width, float(station if station is not None else s),
+                                        f"{lane.getID()}>{path[-1].getID()}@{crossing_id}")
                 found.append((s, Conflict(crossing_id, s, point, direction, piece.getSpeed(), geometry)))
                 break
     if not found:

@@ -96,6 +96,8 @@ class CrossingPath:
     crossing_half_width: float
     station: float
     """Arc length of the conflict point along ``path``."""
+    name: str = ""
+    """What identifies it in its net (approach lane, exit lane, crossing): a key for cached extents."""
 
     @cached_property
     def path_stations(self) -> np.ndarray:

@@ -8,14 +8,20 @@ line to the conflict point, negative once a person on the crossing walks away fr
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
+import os
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import traci.constants as tc
 
 from chicken_traffic.sumo.conflicts import Conflict, ConflictMap
+from chicken_traffic.sumo import geometry as geometry_module
 from chicken_traffic.sumo.geometry import CrossingPath, band_extent, zone_extent
+from chicken_traffic.sumo.nets import SOURCES_DIR
 from chicken_traffic.sumo.scenario import Scenario
 
 PAIR_COLUMNS = ["vehicle", "person", "crossing", "geometry", "vehicle_distance", "pedestrian_distance",
@@ -35,6 +41,11 @@ body itself first reaches (at most ``band_low``)."""
 OBJECT_COLUMNS = frozenset({"vehicle", "person", "crossing", "geometry"})
 CORNER_M = 5.0
 """How far beyond a crossing's ends (over a corner's walking area) a body's reach is looked for."""
+EXTENTS_DIR = SOURCES_DIR / "build" / "extents"
+"""Where each net's measured extents are kept between runs: measuring them is most of a first run's
+work on a city net (about 6 ms per path and crossing); the file is keyed by the net's bytes, the
+bodies and margins, and this code, so that any change measures afresh."""
+_EXTENTS_IN_MEMORY: dict[Path, dict[str, tuple[float, ...]]] = {}
 
 
 @dataclass
@@ -59,13 +70,45 @@ class Person:
 
 
 
+def _load_extents(path: Path) -> dict[str, tuple[float, ...]]:
+    """A net's kept extents (none when the file is missing or unreadable: they are measured again)."""
+    if path not in _EXTENTS_IN_MEMORY:
+        try:
+            _EXTENTS_IN_MEMORY[path] = {name: tuple(values) for name, values in json.loads(path.read_text()).items()}
+        except (OSError, ValueError, AttributeError):
+            return {}
+    return _EXTENTS_IN_MEMORY[path]
+
+
 class PairFinder:
     """Pairs of one net and scenario; people's next crossings are cached between steps."""
 
     def __init__(self, conflicts: ConflictMap, scenario: Scenario) -> None:
         self.conflicts, self.scenario = conflicts, scenario
-        self._extents: dict[int, tuple[float, ...]] = {}
+        self._store = self._store_path() if scenario is not None and conflicts.digest else None
+        self._extents: dict[str, tuple[float, ...]] = dict(_load_extents(self._store)) if self._store else {}
+        self._measured = 0
         self._zones: dict[int, tuple[float, float]] = {}
+
+    def _store_path(self) -> Path:
+        """The extents file of this net, bodies and margins, and code."""
+        vehicles, pedestrians, settings = self.scenario["vehicles"], self.scenario["pedestrians"], self.scenario["envelope"]
+        key = hashlib.sha256(json.dumps([self.conflicts.digest, vehicles["length_m"], vehicles["width_m"], pedestrians["width_m"],
+                                         settings["band_margin_m"], settings["stop_margin_m"], CORNER_M]).encode())
+        for module in (geometry_module.__file__, __file__):
+            key.update(Path(module).read_bytes())
+        return EXTENTS_DIR / f"{key.hexdigest()[:20]}.json"
+
+    def save_extents(self) -> None:
+        """Keep the extents measured in this run for the next (atomically; concurrent runs may race,
+        the last one's complete file wins)."""
+        if not self._store or not self._measured:
+            return
+        _EXTENTS_IN_MEMORY[self._store] = dict(self._extents)
+        EXTENTS_DIR.mkdir(parents=True, exist_ok=True)
+        partial = self._store.with_suffix(f".{os.getpid()}.tmp")
+        partial.write_text(json.dumps({name: list(values) for name, values in {**_load_extents(self._store), **self._extents}.items()}))
+        partial.replace(self._store)
 
     def _zone(self, geometry: CrossingPath) -> tuple[float, float]:
         """Arc lengths along the path where the vehicle's front is when its body first and last touches the crossing."""
@@ -85,8 +128,9 @@ class PairFinder:
         right or left turn through a tight junction either clears both crossings or waits before the first.
         """
         geometry = conflict.geometry
-        key = id(geometry)
+        key = geometry.name or str(id(geometry))
         if key not in self._extents:
+            self._measured += 1
             margin = self.scenario["envelope"]["stop_margin_m"]
             start, end = self._zone(geometry)
             others = [self._zone(other) for other in conflict.on_path]

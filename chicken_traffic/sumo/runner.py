@@ -480,6 +480,7 @@ class Run:
         finally:
             bar.close()
             wall = time.perf_counter() - started
+            self.pair_finder.save_extents()
             recorder.close_all(step * sc["step_length_s"])
             recorder.shutdown()
             _close_quietly(sim)  # writes tripinfo.xml
