@@ -96,7 +96,10 @@ def test_every_crossing_sumo_walks_in_the_city_was_foreseen(city, tmp_path):
 
 
 def test_the_city_scenario_runs_with_chicken_and_with_sumo_s_own_vehicles(tmp_path):
-    scenario = load_scenario(SCENARIOS / "city.toml").with_overrides(duration_s=300.0)
+    """Seed 1: with lane changes for speed or courtesy allowed by the crossing, a chicken car moved
+    into the other lane of the main street by the signals, where a person was still in that lane's
+    band, and touched them; under the envelope it keeps its lane there (strategic changes only)."""
+    scenario = load_scenario(SCENARIOS / "city.toml").with_overrides(seed=1)
     chicken = simulate(scenario, "chicken", "chicken", tmp_path / "chicken", progress=False, decisions=False)
     own = simulate(scenario, "sumo-default", "chicken", tmp_path / "own", progress=False, decisions=False)
     for summary in (chicken, own):

@@ -53,6 +53,14 @@ SPEED_MODE_ENVELOPE_JUNCTION = 27
 cross: dropping right of way there makes vehicles collide with each other (measured on the grid),
 so SUMO keeps it, against people on priority crossings too."""
 
+LANE_CHANGE_MODE_SUMO = 1621
+"""SUMO's default lane-change mode."""
+LANE_CHANGE_MODE_ENVELOPE = 513
+"""Strategic lane changes only (those the route needs), respecting other vehicles: no change for
+speed, courtesy or keeping right while a pedestrian conflict is ahead. The envelope judges the lane
+a vehicle is on; a car that changed lanes by the crossing met people in the other lane's band that
+it had not been judged against (the OSM city, seed 1)."""
+
 STOP_MARGIN_M = 1.0
 """How far before the crossing's edge a yielding vehicle aims to stand."""
 STOPPED_SPEED_MPS = 0.1

@@ -234,6 +234,8 @@ class Run:
         modes = self._speed_modes(pairs, per_vehicle)
         for vehicle_id, speed in per_vehicle.items():
             if self._commanded.get(vehicle_id) != modes[vehicle_id]:
+                if vehicle_id not in self._commanded and self.enveloped:
+                    sim.vehicle.setLaneChangeMode(vehicle_id, policies.LANE_CHANGE_MODE_ENVELOPE)
                 sim.vehicle.setSpeedMode(vehicle_id, modes[vehicle_id])
                 self._commanded[vehicle_id] = modes[vehicle_id]
             sim.vehicle.setSpeed(vehicle_id, speed)
@@ -242,6 +244,8 @@ class Run:
             if vehicle_id in self._vehicle_results:
                 sim.vehicle.setSpeed(vehicle_id, -1)
                 sim.vehicle.setSpeedMode(vehicle_id, policies.SPEED_MODE_SUMO)
+                if self.enveloped:
+                    sim.vehicle.setLaneChangeMode(vehicle_id, policies.LANE_CHANGE_MODE_SUMO)
 
     def _speed_modes(self, pairs: dict[str, np.ndarray], vehicles: dict[str, float]) -> dict[str, int]:
         """The speed mode of each commanded vehicle: the policy's, or under the envelope 51 where all its
