@@ -1,19 +1,21 @@
 """A city the way a user brings one: an OSM extract through netconvert (sumo_nets/city.osm with
 sumo_nets/city.netccfg), random trips, run without edits."""
 
-import math
+import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from chicken_traffic.sumo import backend, nets
+from chicken_traffic.sumo import nets
 from chicken_traffic.sumo.conflicts import build_conflict_map
 from chicken_traffic.sumo.demand import _edges
-from chicken_traffic.sumo.pairing import PairFinder, Person
 from chicken_traffic.sumo.runner import simulate
 from chicken_traffic.sumo.scenario import load_scenario
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from walking import unforeseen_crossings  # noqa: E402
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
@@ -61,36 +63,7 @@ def test_random_trips_start_and_end_where_every_other_edge_can_be_reached(city):
 
 def test_every_crossing_sumo_walks_in_the_city_was_foreseen(city, tmp_path):
     net_path, conflicts = city
-    walkable = _edges(conflicts, "pedestrian")
-    rng = np.random.default_rng(3)
-    routes = ET.Element("routes")
-    for index in range(150):
-        start, end = rng.choice(walkable, size=2, replace=False)
-        person = ET.SubElement(routes, "person", id=f"p{index}", depart=f"{index:.1f}", departPos="random")
-        ET.SubElement(person, "walk", {"from": str(start), "to": str(end), "arrivalPos": "random"})
-    routes_path = tmp_path / "walks.rou.xml"
-    ET.ElementTree(routes).write(routes_path)
-    sim = backend.simulator()
-    sim.start([backend.binary("sumo"), "-n", str(net_path), "-r", str(routes_path), "--end", "600", "--no-step-log", "true",
-               "--no-warnings", "true"])
-    finder, persons, foreseen, last_road, walked, missed = PairFinder(conflicts, scenario=None), {}, {}, {}, 0, []
-    try:
-        while sim.simulation.getTime() < 600:
-            sim.simulationStep()
-            for person_id in sim.person.getIDList():
-                person = persons.setdefault(person_id, Person(tuple(sim.person.getEdges(person_id))))
-                road, (x, y) = sim.person.getRoadID(person_id), sim.person.getPosition(person_id)
-                ahead = finder._person_crossings(person, road, sim.person.getNextEdge(person_id), x, y,
-                                                 math.radians(sim.person.getAngle(person_id)))
-                if not road.startswith(":"):
-                    foreseen[person_id] = ahead
-                elif road in conflicts.crossing_junction and last_road.get(person_id) != road:
-                    walked += 1
-                    if road not in foreseen.get(person_id, ()):
-                        missed.append((person_id, road, foreseen.get(person_id)))
-                last_road[person_id] = road
-    finally:
-        sim.close()
+    walked, missed = unforeseen_crossings(net_path, conflicts, _edges(conflicts, "pedestrian"), 150, 600.0, tmp_path, seed=3)
     assert walked > 50
     assert missed == []
 

@@ -9,14 +9,17 @@ the west road.
 """
 
 import math
-import xml.etree.ElementTree as ET
+import sys
+from pathlib import Path
 
-import numpy as np
 import pytest
 
-from chicken_traffic.sumo import backend, nets
+from chicken_traffic.sumo import nets
 from chicken_traffic.sumo.conflicts import build_conflict_map
 from chicken_traffic.sumo.pairing import PairFinder, Person
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from walking import unforeseen_crossings  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -72,36 +75,7 @@ def test_every_crossing_sumo_walks_was_foreseen_from_the_sidewalk(grid, tmp_path
     """SUMO's pedestrian model routes people over junctions itself; every crossing a person steps onto
     must have been among those predicted while it was still on the sidewalk before it."""
     net_path, conflicts = grid
-    net = conflicts.net
-    sidewalks = sorted(e.getID() for e in net.getEdges(withInternal=False) if e.allows("pedestrian"))
-    rng = np.random.default_rng(7)
-    routes = ET.Element("routes")
-    for index in range(300):
-        start, end = rng.choice(sidewalks, size=2, replace=False)
-        person = ET.SubElement(routes, "person", id=f"p{index}", depart=f"{index * 0.5:.1f}", departPos="random")
-        ET.SubElement(person, "walk", {"from": str(start), "to": str(end), "arrivalPos": "random"})
-    routes_path = tmp_path / "walks.rou.xml"
-    ET.ElementTree(routes).write(routes_path)
-    sim = backend.simulator()
-    sim.start([backend.binary("sumo"), "-n", str(net_path), "-r", str(routes_path), "--end", "400", "--no-step-log", "true",
-               "--no-warnings", "true", "--pedestrian.striping.dawdling", "0"])
-    finder, persons, foreseen, last_road, walked, missed = PairFinder(conflicts, scenario=None), {}, {}, {}, 0, []
-    try:
-        while sim.simulation.getTime() < 400:
-            sim.simulationStep()
-            for person_id in sim.person.getIDList():
-                person = persons.setdefault(person_id, Person(tuple(sim.person.getEdges(person_id))))
-                road, (x, y) = sim.person.getRoadID(person_id), sim.person.getPosition(person_id)
-                ahead = finder._person_crossings(person, road, sim.person.getNextEdge(person_id), x, y,
-                                                 math.radians(sim.person.getAngle(person_id)))
-                if not road.startswith(":"):
-                    foreseen[person_id] = ahead
-                elif road in conflicts.crossing_junction and last_road.get(person_id) != road:
-                    walked += 1
-                    if road not in foreseen.get(person_id, ()):
-                        missed.append((person_id, road, foreseen.get(person_id)))
-                last_road[person_id] = road
-    finally:
-        sim.close()
+    sidewalks = sorted(e.getID() for e in conflicts.net.getEdges(withInternal=False) if e.allows("pedestrian"))
+    walked, missed = unforeseen_crossings(net_path, conflicts, sidewalks, 300, 400.0, tmp_path, seed=7)
     assert walked > 300, "the people walk over many crossings"
     assert missed == []
