@@ -363,6 +363,7 @@ class Run:
                    # each agent's own yield probability: they differ between the two games with beliefs = "own"
                    _texts(vd.vehicle_yield_prob), _texts(pd.pedestrian_yield_prob), _texts(vehicle_command), _texts(pedestrian_command),
                    _texts(penalties["vehicle"]), _texts(penalties["pedestrian"])]
+        numbers = list(zip(*numbers))  # one tuple per pair
         time_text = f"{now:g}"
         vehicle_u_crash, pedestrian_u_crash = penalties["vehicle"].tolist(), penalties["pedestrian"].tolist()
         distance, clear = envelope.zone(pairs, sc)
@@ -402,7 +403,7 @@ class Run:
                 record.passed_first = "tie" if dv_list[i] <= 0 and dp_list[i] <= 0 else ("vehicle" if dv_list[i] <= 0 else "pedestrian")
             if not live_list[i]:
                 continue
-            vehicle_boxes, pedestrian_boxes, game_boxes, reason, v_prob, p_prob, v_command, p_command, v_crash, p_crash = (c[i] for c in numbers)
+            vehicle_boxes, pedestrian_boxes, game_boxes, reason, v_prob, p_prob, v_command, p_command, v_crash, p_crash = numbers[i]
             if recorder.decisions is not None:
                 recorder.decisions.writerow([
                     time_text, record.interaction_id, *key, vehicle_policy[i], self.pedestrian_policy, f"{dv_list[i]:.3f}",
