@@ -197,7 +197,8 @@ def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: An
         """(a), (b) or (c) with ``speed`` commanded for the next reaction time."""
         fastest = np.maximum(v, np.minimum(speed, v + surge * reaction))
         clear_first = time_to_cover(d + clear, v, np.minimum(speed, clear_speed), accel) < enter
-        arrive = time_to_cover(d, v, np.maximum(v, speed), surge)  # the earliest it can be there
+        # the earliest it can be there: a simulator may apply the next step's speed at once (SUMO does)
+        arrive = time_to_cover(d, fastest, np.maximum(fastest, speed), surge)
         pedestrian_first = inside & (leave < arrive)
         keep_option = room - fastest * reaction >= stopping_distance(fastest, max_decel_mps2)
         return clear_first, pedestrian_first | keep_option

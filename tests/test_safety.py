@@ -54,6 +54,16 @@ def test_a_vehicle_standing_in_the_zone_sets_off_only_if_it_clears_first():
     assert one(**{**standing, "accel": 0.0, "v": 1.0}, near=3.0, far=5.3) == (COMMITTED, 6.51, False)
 
 
+def test_a_pedestrian_first_only_counts_if_it_is_out_before_the_next_step_s_speed_could_arrive():
+    # found by the 1-D invariant: 3.35 m out at 11.3 m/s, a person 0.286 m short of leaving the band at
+    # 1 m/s (0.286 s). Accelerating smoothly at 2.6 m/s^2 the car would arrive after 0.291 s; but SUMO
+    # applies the next step's speed at once, min(12, 11.3 + 2.6 * 0.5) = 12 m/s, and 3.35 / 12 = 0.279 s
+    # is before the person is out. At its present 11.3 m/s it arrives after 0.296 s, when the person is
+    # out: it keeps that speed, not the command
+    assert one(12.0, 3.35, 11.3, 2.114 - 2.4, 2.4 - 2.114, walk=1.0, desired=12.0, fast=2.0, comfort_decel_mps2=2.0,
+               max_decel_mps2=4.0, max_accel_mps2=2.6) == (KEEP_OPTION, 11.3, False)
+
+
 def test_the_option_to_stop_is_kept_to_the_last_period():
     # (c) holds while d - 1 - 13.89 * 0.5 >= 13.89^2 / 18, i.e. d >= 18.663 m; the pedestrian
     # 0.5 m from the band enters long before the car clears
