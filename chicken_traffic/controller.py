@@ -330,8 +330,7 @@ class ChickenController:
         if interesting.any() and u_crash is not None:
             probs[interesting] = self._own_yield_prob(u_crash[interesting], game_boxes[interesting])[:, None]
         elif interesting.any():
-            table = self._table(int(game_boxes.max())).yield_prob
-            probs[interesting] = table[game_boxes[interesting], game_boxes[interesting]]
+            probs[interesting] = self._table(int(game_boxes.max())).diagonal()[0][game_boxes[interesting]]
         return {
             "interesting": interesting,
             "reason": reason,

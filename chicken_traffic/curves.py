@@ -19,8 +19,7 @@ def diagonal_yield_prob(u_crash: float, boxes: np.ndarray, vehicle_u_crash: floa
     """
     boxes = np.asarray(boxes, dtype=np.int64)
     penalties = (u_crash, u_crash if vehicle_u_crash is None else vehicle_u_crash)
-    table = solve(penalties, size=max(3, int(boxes.max()) + 1), u_time=u_time).yield_prob
-    return table[boxes, boxes, Y]
+    return solve(penalties, size=max(3, int(boxes.max()) + 1), u_time=u_time).diagonal()[0][boxes, Y]
 
 
 def reach_without_yield(yield_prob: np.ndarray) -> np.ndarray:

@@ -75,7 +75,7 @@ def subject_log_likelihoods(subject: np.ndarray, boxes: np.ndarray, slow: np.nda
     np.add.at(slow_counts, (row, column), slow)
     np.add.at(fast_counts, (row, column), ~slow)
     tables = solve_many(np.exp(log_u), int(states.max()) + 1)
-    p = np.clip(np.array([t.yield_prob[states, states, Y] for t in tables]), _FLOOR, 1 - _FLOOR)  # (J, states)
+    p = np.clip(np.array([t.diagonal()[0][states, Y] for t in tables]), _FLOOR, 1 - _FLOOR)  # (J, states)
     return subjects, slow_counts @ np.log(p).T + fast_counts @ np.log1p(-p).T
 
 

@@ -1,4 +1,4 @@
-"""Exact solver of Sequential Chicken (Fox et al.; Soni and Fox), vectorised over table rows.
+"""Exact solver of Sequential Chicken (Fox et al.; Soni and Fox), vectorised over games.
 
 State ``(y, x)``: boxes left to the conflict point for the row player **Y** and the column
 player **X**. Each tick both choose at once SLOW (advance 1 box) or FAST (advance 2 boxes) and
@@ -9,7 +9,9 @@ who has passed pays nothing more while the other still has its remaining boxes t
     payoff(a_Y, a_X) = V(y - a_Y, x - a_X) - u_time,     a in {SLOW = 1 box, FAST = 2 boxes},
 
 valued under one selected Nash equilibrium. Cell ``(y, x)`` depends only on rows ``y - 1`` and
-``y - 2``, so a whole row is solved in one numpy step.
+``y - 2``. Only the cells next to the diagonal (``|y - x| <= 1``) are a real game: further out both
+players go FAST and each pays its own boxes, which :func:`_solve_band` proves. So a table is
+``size`` steps of a few cells, and many games (:func:`solve_many`) share each step.
 
 Equilibrium selection. The reference (the pod's node) enumerated every equilibrium with
 nashpy's support enumeration and kept the one with equal yield probabilities. We keep the
@@ -31,6 +33,7 @@ from __future__ import annotations
 import math
 from collections import OrderedDict
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -45,6 +48,11 @@ STACK_CELLS = 16_384
 """Cells per row of a stack of games solved together (:func:`solve_many`)."""
 
 
+BAND = 1
+"""Half-width of the band ``|y - x| <= BAND`` around the diagonal where the game is played; off it
+both players go FAST, each paying its own boxes (proved in :func:`_solve_band`)."""
+
+
 @dataclass(frozen=True)
 class Solution:
     """A solved game table.
@@ -52,28 +60,57 @@ class Solution:
     ``yield_prob[y, x]`` is ``(P_Y(SLOW), P_X(SLOW))`` at state ``(y, x)``, NaN at terminal cells
     (any ``y < 2`` or ``x < 2``); ``value[y, x]`` is the expected utility pair ``(V_Y, V_X)``,
     terminal cells included. Both arrays are read-only.
+
+    Stored compactly: only the band ``|y - x| <= BAND`` depends on the penalties (``band_prob``,
+    ``band_value``, shape (size, 2 BAND + 1, 2), cell ``(y, y - d)`` at ``[y, d + BAND]``; entries
+    for columns outside the table are not part of it); every other cell is (FAST, FAST) with :func:`own_boxes_values`. The full
+    arrays are built on first use; :meth:`at` and :meth:`diagonal` read the band directly, so a
+    population of thousands of tables costs kilobytes each.
     """
 
     u_crash: tuple[float, float]
     u_time: float
-    yield_prob: np.ndarray
-    value: np.ndarray
+    band_prob: np.ndarray
+    band_value: np.ndarray
 
     @property
     def size(self) -> int:
-        return self.yield_prob.shape[0]
+        return self.band_prob.shape[0]
+
+    @cached_property
+    def yield_prob(self) -> np.ndarray:
+        off_band = np.zeros((self.size, self.size, 2))
+        off_band[:2], off_band[:, :2] = np.nan, np.nan
+        return _with_band(off_band, self.band_prob)
+
+    @cached_property
+    def value(self) -> np.ndarray:
+        return _with_band(own_boxes_values(self.size, self.u_time), self.band_value)
+
+    def at(self, y: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(yield_prob[y, x], value[y, x])`` for arrays of states, each of shape ``y.shape + (2,)``,
+        without building the full table."""
+        y, x = np.broadcast_arrays(np.asarray(y, dtype=np.int64), np.asarray(x, dtype=np.int64))
+        if y.size and not (0 <= min(y.min(), x.min()) and max(y.max(), x.max()) < self.size):
+            raise IndexError(f"states must be in 0 .. {self.size - 1} of this table")
+        d = y - x
+        near = np.abs(d) <= BAND
+        prob = np.where(((y < 2) | (x < 2))[..., None], np.nan, np.zeros(y.shape + (2,)))
+        value = np.stack([-self.u_time * y / 2.0, -self.u_time * x / 2.0], axis=-1)
+        prob[near], value[near] = self.band_prob[y[near], d[near] + BAND], self.band_value[y[near], d[near] + BAND]
+        return prob, value
 
     def diagonal(self) -> tuple[np.ndarray, np.ndarray]:
         """``(yield_prob[n, n], value[n, n])`` for n = 0 .. size-1, each of shape (size, 2)."""
-        n = np.arange(self.size)
-        return self.yield_prob[n, n], self.value[n, n]
+        return self.band_prob[:, BAND], self.band_value[:, BAND]
 
     def truncated(self, size: int) -> Solution:
         """The top-left ``size`` x ``size`` table, which is the solution of that size."""
-        return Solution(self.u_crash, self.u_time, self.yield_prob[:size, :size], self.value[:size, :size])
+        return Solution(self.u_crash, self.u_time, self.band_prob[:size], self.band_value[:size])
 
     def save(self, path: str | Path) -> None:
-        """Write the table to an ``.npz`` file that :meth:`load` reads back."""
+        """Write the whole table to an ``.npz`` file (keys ``u_crash``, ``u_time``, ``yield_prob``,
+        ``value``) that :meth:`load` reads back."""
         np.savez_compressed(
             path,
             u_crash=np.array(self.u_crash),
@@ -87,13 +124,37 @@ class Solution:
         try:
             with np.load(path) as data:
                 u_crash = tuple(float(u) for u in data["u_crash"])
-                arrays = [np.array(data[key]) for key in ("yield_prob", "value")]
+                tables = [np.asarray(data[key], dtype=float) for key in ("yield_prob", "value")]
                 u_time = float(data["u_time"])
+            size = tables[0].shape[0]
+            if tables[0].shape != (size, size, 2) or tables[1].shape != (size, size, 2) or size < 3:
+                raise ValueError(f"tables of shape {tables[0].shape} and {tables[1].shape}, not two of (size, size, 2)")
         except (OSError, KeyError, ValueError) as exc:
             raise ChickenInputError(f"{path}: not a solution table saved by Solution.save ({exc})") from None
-        for array in arrays:
-            array.setflags(write=False)
-        return cls((u_crash[0], u_crash[1]), u_time, *arrays)
+        return cls((u_crash[0], u_crash[1]), u_time, *(_band_of(table) for table in tables))
+
+
+def _band_cells(size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(y, x, j)`` of every band cell inside a ``size`` x ``size`` table, ``x = y - (j - BAND)``."""
+    y, j = np.meshgrid(np.arange(size), np.arange(2 * BAND + 1), indexing="ij")
+    x = y - (j - BAND)
+    inside = (x >= 0) & (x < size)
+    return y[inside], x[inside], j[inside]
+
+
+def _with_band(off_band: np.ndarray, band: np.ndarray) -> np.ndarray:
+    y, x, j = _band_cells(len(band))
+    off_band[y, x] = band[y, j]
+    off_band.setflags(write=False)
+    return off_band
+
+
+def _band_of(table: np.ndarray) -> np.ndarray:
+    band = np.full((len(table), 2 * BAND + 1, 2), np.nan)
+    y, x, j = _band_cells(len(table))
+    band[y, j] = table[y, x]
+    band.setflags(write=False)
+    return band
 
 
 def _check_positive(name: str, value: float) -> float:
@@ -157,8 +218,9 @@ def select_equilibrium(
     fast_fast = (y_gain_vs_fast <= 0) & (x_gain_vs_fast <= 0)
     slow_fast = (y_gain_vs_fast >= 0) & (x_gain_vs_slow <= 0)
     mixed = (y_gain_vs_slow * y_gain_vs_fast < 0) & (x_gain_vs_slow * x_gain_vs_fast < 0)
-    p_mixed = x_gain_vs_fast / (x_gain_vs_fast - x_gain_vs_slow)
-    q_mixed = y_gain_vs_fast / (y_gain_vs_fast - y_gain_vs_slow)
+    with np.errstate(divide="ignore", invalid="ignore"):  # candidates of games with no mixed equilibrium are discarded
+        p_mixed = x_gain_vs_fast / (x_gain_vs_fast - x_gain_vs_slow)
+        q_mixed = y_gain_vs_fast / (y_gain_vs_fast - y_gain_vs_slow)
     # from the lowest priority up; (FAST, SLOW) is what is left
     p, q = slow_fast.astype(float), (~slow_fast).astype(float)
     np.copyto(p, p_mixed, where=mixed)
@@ -169,50 +231,91 @@ def select_equilibrium(
     return p, q
 
 
+def play_stage(
+    a00: np.ndarray, a01: np.ndarray, a10: np.ndarray, a11: np.ndarray,
+    b00: np.ndarray, b01: np.ndarray, b10: np.ndarray, b11: np.ndarray, u_time: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(p, q, V_Y, V_X)`` of many stage games, the entries ``a`` (Y's) and ``b`` (X's) values of the
+    successor states, ``[a_Y][a_X]`` with index 0 = SLOW: the equilibrium of
+    :func:`select_equilibrium` and its expected payoffs ``[p, 1-p] @ M @ [q, 1-q] - u_time``. The
+    ``-u_time`` every entry carries moves no equilibrium, so it is paid once at the end."""
+    y_slow, y_fast, x_slow, x_fast = a00 - a10, a01 - a11, b00 - b01, b10 - b11
+    p, q = select_equilibrium(y_slow, y_fast, x_slow, x_fast)
+    # expanded around the (FAST, FAST) entry
+    value_y = a11 + p * y_fast + q * (a10 - a11 + p * (y_slow - y_fast)) - u_time
+    value_x = b11 + p * (b01 - b11) + q * (x_fast + p * (x_slow - x_fast)) - u_time
+    return p, q, value_y, value_x
+
+
 def _check_size(size: int) -> int:
     if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 3:
         raise ChickenInputError(f"size must be an integer >= 3, got {size!r}")
     return int(size)
 
 
+def own_boxes_values(size: int, u_time: float) -> np.ndarray:
+    """``(-u_time * y / 2, -u_time * x / 2)`` at every state: each player pays only its own boxes
+    at FAST. This is the value of every non-crash terminal cell and, away from the diagonal, of
+    every cell (see :func:`_solve_band`)."""
+    own = -u_time * np.arange(size) / 2.0
+    return np.stack(np.broadcast_arrays(own[:, None], own[None, :]), axis=-1)
+
+
 def _solve_stacked(penalties: np.ndarray, size: int, u_time: float) -> list[Solution]:
     """Solve K games, ``penalties`` a (K, 2) array of (Y, X) crash penalties, in stacks of about
-    :data:`STACK_CELLS` cells a row: enough games per numpy call to pay its overhead once for many,
-    few enough that a row of the stack stays in the processor's cache."""
-    games = max(1, STACK_CELLS // size)
-    return [table for start in range(0, len(penalties), games) for table in _solve_stack(penalties[start:start + games], size, u_time)]
+    :data:`STACK_CELLS` band cells a row: enough games per numpy call to pay its overhead once for
+    many, few enough that a row of the stack stays in the processor's cache."""
+    games = max(1, STACK_CELLS // (2 * BAND + 3))
+    return [table for start in range(0, len(penalties), games) for table in _solve_band(penalties[start:start + games], size, u_time)]
 
 
-def _solve_stack(penalties: np.ndarray, size: int, u_time: float) -> list[Solution]:
-    """The row recursion of :func:`solve_table` with K games stacked: each numpy step covers a row of
-    every game."""
+def _solve_band(penalties: np.ndarray, size: int, u_time: float) -> list[Solution]:
+    """The stage-game recursion of K games on the band ``|d| <= BAND``, ``d = y - x``; every other
+    cell is (FAST, FAST) with :func:`own_boxes_values`, so the work per game grows with ``size``,
+    not ``size**2``.
+
+    Why every cell with ``|d| >= 2`` is (FAST, FAST), by induction on y, with t = u_time:
+    - ``|d| >= 3``: the four successors (y-1, x-1), (y-1, x-2), (y-2, x-1), (y-2, x-2) have
+      ``|d| >= 2``, so own-boxes values; each player's gain from SLOW over FAST is ``-t/2``
+      whatever the other does: (FAST, FAST) is the only equilibrium, and its value
+      ``V(y-2, x-2) - t`` is own-boxes again.
+    - ``d = 2`` (``d = -2`` mirrored): Y's gains are ``-t/2`` again, and X's gain against FAST is
+      ``V_X(x, x-1) + t (x-2)/2``. From the band cell (x, x-1) X pays at least ``t`` per 2 of its
+      ``x-1`` boxes and, if it crashes, the penalty ``> 0`` on top of at least ``t (x-2)/2``, so
+      ``V_X(x, x-1) < -t (x-2)/2``: FAST is X's strict best reply to FAST, SLOW is not Y's best
+      reply to SLOW, and the selection (SLOW, SLOW first, then (FAST, FAST)) takes (FAST, FAST).
+    The full-table recursion, :func:`chicken_traffic.reference.rows_solve`, checks this in tests.
+    """
     count = len(penalties)
-    # (player, y, game, x): one row of every game is one contiguous block, so each step below is a
-    # few numpy calls over K x size cells
-    base = np.moveaxis(terminal_values(size, (0.0, 0.0), u_time), -1, 0)
-    planes = np.repeat(base[:, :, None], count, axis=2)
-    for cell in (0, 1):  # the crash cells are the only terminal values that depend on the penalties
-        planes[:, cell, :, cell] = -penalties.T
-    probs = np.full((2, size, count, size), np.nan)
-    value_y, value_x = planes
-    with np.errstate(divide="ignore", invalid="ignore"):  # mixed candidates of games that have none are discarded
-        for y in range(2, size):
-            # Stage game at (y, x), x = 2 .. size-1: A[a_Y, a_X] = V_Y(y - 1 - a_Y, x - 1 - a_X) - u_time,
-            # B likewise from V_X. Slices [1:-1] are column x - 1, [:-2] column x - 2. The -u_time
-            # every entry carries moves no equilibrium, so it is paid once at the end.
-            a00, a01, a10, a11 = value_y[y - 1, :, 1:-1], value_y[y - 1, :, :-2], value_y[y - 2, :, 1:-1], value_y[y - 2, :, :-2]
-            b00, b01, b10, b11 = value_x[y - 1, :, 1:-1], value_x[y - 1, :, :-2], value_x[y - 2, :, 1:-1], value_x[y - 2, :, :-2]
-            y_slow, y_fast, x_slow, x_fast = a00 - a10, a01 - a11, b00 - b01, b10 - b11
-            p, q = select_equilibrium(y_slow, y_fast, x_slow, x_fast)
-            probs[Y, y, :, 2:], probs[X, y, :, 2:] = p, q
-            # expected payoffs [p, 1-p] @ M @ [q, 1-q], expanded around the (FAST, FAST) entry
-            value_y[y, :, 2:] = a11 + p * y_fast + q * (a10 - a11 + p * (y_slow - y_fast)) - u_time
-            value_x[y, :, 2:] = b11 + p * (b01 - b11) + q * (x_fast + p * (x_slow - x_fast)) - u_time
-    # (game, y, x, player) views
-    yield_prob, value = probs.transpose(2, 1, 3, 0), planes.transpose(2, 1, 3, 0)
-    yield_prob.setflags(write=False)
-    value.setflags(write=False)
-    return [Solution((float(py), float(px)), u_time, yield_prob[k], value[k]) for k, (py, px) in enumerate(penalties.tolist())]
+    offsets = np.arange(-BAND - 1, BAND + 2)  # d = y - x; the outer two, own-boxes, only feed the band
+    rows = np.arange(size)
+    xs = rows[:, None] - offsets
+    # (player, y, game, band): a row of every game's band is one contiguous block
+    band = np.empty((2, size, count, len(offsets)))
+    band[Y] = (-u_time * rows / 2.0)[:, None, None]
+    band[X] = (-u_time * xs / 2.0)[:, None, :]
+    centre = BAND + 1
+    band[:, 0, :, centre] = band[:, 1, :, centre] = -penalties.T  # the crash cells
+    probs = np.full((2, size, count, 2 * BAND + 1), np.nan)
+    value_y, value_x = band
+    for y in range(2, size):
+        # band index j holds d = j - centre; cells with x = y - d < 2 are terminal and kept
+        last = min(2 * BAND + 1, y + BAND - 1)
+        # successors: (y-1, x-1) same d, (y-1, x-2) d+1, (y-2, x-1) d-1, (y-2, x-2) same d
+        a00, a01, a10, a11 = value_y[y - 1, :, 1:last + 1], value_y[y - 1, :, 2:last + 2], value_y[y - 2, :, :last], value_y[y - 2, :, 1:last + 1]
+        b00, b01, b10, b11 = value_x[y - 1, :, 1:last + 1], value_x[y - 1, :, 2:last + 2], value_x[y - 2, :, :last], value_x[y - 2, :, 1:last + 1]
+        probs[Y, y, :, :last], probs[X, y, :, :last], value_y[y, :, 1:last + 1], value_x[y, :, 1:last + 1] = play_stage(
+            a00, a01, a10, a11, b00, b01, b10, b11, u_time)
+    # (game, y, band, player) blocks, a contiguous band per game; cells beyond the table NaN
+    outside = (xs[:, 1:-1] < 0) | (xs[:, 1:-1] >= size)
+    blocks = []
+    for array in (probs, band[..., 1:-1]):
+        block = np.ascontiguousarray(array.transpose(2, 1, 3, 0))
+        block[:, outside] = np.nan
+        block.setflags(write=False)
+        blocks.append(block)
+    band_prob, band_value = blocks
+    return [Solution((float(py), float(px)), u_time, band_prob[k], band_value[k]) for k, (py, px) in enumerate(penalties.tolist())]
 
 
 def solve_table(u_crash: float | tuple[float, float] = 100.0, size: int = 30, u_time: float = 1.0) -> Solution:
@@ -298,7 +401,7 @@ def solve_many(u_crash: object, size: int = 30, u_time: float = 1.0) -> list[Sol
         solved.update(zip(missing, _solve_stacked(np.array([key[:2] for key in missing]), size, u_time)))
         for key in missing[-_CACHE_ENTRIES:]:  # a copy: a view would keep the whole stack alive
             table = solved[key]
-            _remember(key, Solution(table.u_crash, u_time, _frozen(table.yield_prob), _frozen(table.value)))
+            _remember(key, Solution(table.u_crash, u_time, _frozen(table.band_prob), _frozen(table.band_value)))
     return [_at_size(solved[key], size) for key in keys]
 
 

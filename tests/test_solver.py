@@ -6,7 +6,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from chicken_traffic import ChickenInputError, Solution, X, Y, solve, solve_many, solve_table
-from chicken_traffic.reference import reference_solve
+from chicken_traffic.reference import reference_solve, rows_solve
 
 MODEL_MD_P100 = [0.4987, 0.6617, 0.5923, 0.6130, 0.5958, 0.5885, 0.5697, 0.5453, 0.5097, 0.4636]
 MODEL_MD_P3 = [0.4545, 0.4835, 0.3882, 0.3451, 0.2714, 0.2194, 0.1651, 0.1261, 0.0919, 0.0680]
@@ -104,7 +104,7 @@ def test_cache_returns_the_same_table_and_truncates_larger_ones():
     big = solve(42.0, size=40)
     assert solve(42.0, size=40) is big
     small = solve(42.0, size=12)
-    assert np.shares_memory(small.value, big.value)
+    assert np.shares_memory(small.band_value, big.band_value)  # a view of the cached table
     np.testing.assert_array_equal(small.value, solve_table(42.0, 12).value)
     np.testing.assert_array_equal(small.yield_prob, solve_table(42.0, 12).yield_prob)
 
@@ -183,7 +183,7 @@ def test_solve_many_takes_symmetric_penalties_or_pairs_and_keeps_their_order():
 def test_solve_many_shares_the_cache_of_solve():
     big = solve(7.25, 40)
     (small,) = solve_many([7.25], 20)
-    assert np.shares_memory(small.value, big.value)  # taken from the cache, truncated
+    assert np.shares_memory(small.band_value, big.band_value)  # taken from the cache, truncated
     (fresh,) = solve_many([(8.5, 9.5)], 25)
     again = solve((8.5, 9.5), 25)
     np.testing.assert_array_equal(again.value, fresh.value)
@@ -197,3 +197,43 @@ def test_solve_many_shares_the_cache_of_solve():
 def test_solve_many_refuses_bad_penalties_naming_the_first(u_crash, named):
     with pytest.raises(ChickenInputError, match=named):
         solve_many(u_crash, 10)
+
+
+@given(
+    st.lists(st.tuples(st.floats(1e-6, 1e9), st.floats(1e-6, 1e9)), min_size=1, max_size=6),
+    st.integers(3, 40), st.sampled_from([0.01, 0.3, 1.0, 7.0, 100.0]),
+)
+def test_band_solution_equals_the_full_row_recursion_on_every_cell(pairs, size, u_time):
+    """A second method: every cell a stage game (reference.rows_solve) against the band the solver
+    plays and the (FAST, FAST) cells it derives beyond it."""
+    for table, full in zip(solve_many(np.array(pairs), size, u_time), rows_solve(np.array(pairs), size, u_time)):
+        assert np.array_equal(np.isnan(table.yield_prob), np.isnan(full.yield_prob))
+        np.testing.assert_allclose(table.yield_prob, full.yield_prob, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(table.value, full.value, rtol=1e-12, atol=1e-12 * u_time)
+
+
+def test_off_band_cells_are_each_players_own_boxes_at_fast():
+    """Worked by hand: from (9, 4) (|d| = 5) both go FAST; Y pays 9/2 ticks of 0.3 s, X 4/2."""
+    table = solve((2.0, 50.0), size=12, u_time=0.3)
+    np.testing.assert_array_equal(table.yield_prob[9, 4], [0.0, 0.0])
+    np.testing.assert_allclose(table.value[9, 4], [-0.3 * 9 / 2, -0.3 * 4 / 2], rtol=1e-15)
+    np.testing.assert_allclose(table.value[0, 0], [-2.0, -50.0])  # the crash cells keep their penalties
+    np.testing.assert_allclose(table.value[1, 1], [-2.0, -50.0])
+
+
+def test_at_reads_any_state_as_the_full_table_does():
+    table = solve((3.0, 40.0), size=15)
+    y, x = np.meshgrid(np.arange(15), np.arange(15), indexing="ij")
+    prob, value = table.at(y, x)
+    np.testing.assert_array_equal(prob, table.yield_prob)  # NaN at the same (terminal) cells
+    np.testing.assert_array_equal(value, table.value)
+    np.testing.assert_array_equal(table.at(7, 6)[0], table.yield_prob[7, 6])
+    with pytest.raises(IndexError, match="0 .. 14"):
+        table.at([3, 15], [3, 3])
+
+
+def test_load_refuses_tables_of_the_wrong_shape(tmp_path):
+    np.savez(tmp_path / "bad.npz", u_crash=np.array([3.0, 3.0]), u_time=np.array(1.0),
+             yield_prob=np.zeros((5, 4, 2)), value=np.zeros((5, 4, 2)))
+    with pytest.raises(ChickenInputError, match="bad.npz.*shape"):
+        Solution.load(tmp_path / "bad.npz")
