@@ -35,7 +35,8 @@ import numpy as np
 
 from chicken_traffic.controller import ChickenController, agent_controllers
 from chicken_traffic.errors import ChickenInputError
-from chicken_traffic.fit import filter_observations, observations_from_columns
+from chicken_traffic.fit.filtering import filter_observations
+from chicken_traffic.fit.observations import observations_from_columns
 from chicken_traffic.penalties import draw_penalty
 from chicken_traffic.safety import BRAKE, EMERGENCY, EnvelopeDecision, envelope
 

@@ -15,6 +15,7 @@ from chicken_traffic.cli import main
 from chicken_traffic.controller import ChickenController
 from chicken_traffic.curves import diagonal_yield_prob
 from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.solver import solve
 from chicken_traffic.fit import (
     CHI2_1DOF_95,
     PAPER_CANDIDATES,
@@ -25,6 +26,7 @@ from chicken_traffic.fit import (
     fit_report,
     fit_u_crash,
     log_likelihood,
+    log_likelihoods,
     observations_from_columns,
     read_observations,
 )
@@ -44,6 +46,15 @@ def test_log_likelihood_is_the_bernoulli_sum_over_observations():
     p = diagonal_yield_prob(10.0, boxes)
     direct = sum(math.log(q) if s else math.log(1 - q) for q, s in zip(p, slow))
     assert log_likelihood(10.0, BoxCounts.of(boxes, slow)) == pytest.approx(direct, rel=1e-12)
+
+
+def test_log_likelihoods_of_a_grid_are_each_penalty_summed_over_its_own_full_table():
+    """A second path: the Bernoulli sum read off each penalty's full yield_prob table, one by one."""
+    boxes, slow = model_draws(3.0, 300, seed=4)
+    grid = [0.7, 3.0, 55.0, 1e4]  # at 0.7 s nobody yields at odd boxes: p = 0, floored at 1e-12
+    tables = [np.clip(solve(u, int(boxes.max()) + 1).yield_prob[boxes, boxes, 0], 1e-12, 1 - 1e-12) for u in grid]
+    expected = [sum(math.log(q) if s else math.log1p(-q) for q, s in zip(p, slow)) for p in tables]
+    np.testing.assert_allclose(log_likelihoods(grid, BoxCounts.of(boxes, slow)), expected, rtol=1e-12)
 
 
 def test_fit_finds_the_maximum_and_the_interval_where_the_likelihood_drops_by_half_the_chi_square_quantile():

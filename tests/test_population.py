@@ -11,7 +11,7 @@ from chicken_traffic import ChickenInputError
 from chicken_traffic.cli import main
 from chicken_traffic.curves import diagonal_yield_prob
 from chicken_traffic.fit import BoxCounts, fit_u_crash, log_likelihood
-from chicken_traffic.population import MAX_STATE, fit_population, subject_log_likelihoods
+from chicken_traffic.fit.population import MAX_STATE, fit_population, subject_log_likelihoods
 
 
 def simulated(median: float, sigma: float, subjects: int, decisions: int, seed: int):
@@ -91,3 +91,21 @@ def test_fit_population_command_writes_its_report_entry_and_figure(tmp_path, cap
     rows = (out / "population_subjects.csv").read_text().splitlines()
     assert rows[0] == "subject,posterior_mean_u_crash_s" and len(rows) == 41
     assert "population (" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("sigma, seed", [(0.7, 0), (0.7, 3), (0.0, 0)])
+def test_synth_at_60_subjects_by_20_crossings_is_recovered(tmp_path, sigma, seed):
+    """The issue's protocol through the commands: median 10 s, sigma 0.7 gives intervals holding
+    both; everybody at 10 s gives a sigma interval that reaches 0. (Seeds 0-5 at 0.7 all held both.)"""
+    data, out = tmp_path / "data.csv", tmp_path / "fit"
+    assert main(["synth", "--u-crash", "10", "--u-crash-sigma", str(sigma), "--subjects", "60", "--crossings", "20",
+                 "--seed", str(seed), "--out", str(data)]) == 0
+    assert main(["fit", str(data), "--population", "--no-plots", "--out", str(out)]) == 0
+    population = json.loads((out / "report.json").read_text())["population"]
+    low, high = population["median_ci95"]
+    assert low <= 10.0 <= high
+    if sigma:
+        assert population["status"] == "fitted" and population["sigma_ci95"][0] <= sigma <= population["sigma_ci95"][1]
+        assert population["sigma_ci95"][0] > 0.2  # the spread is seen, not only allowed
+    else:
+        assert population["status"] == "sigma-not-identified" and population["sigma_ci95"][0] == 0.0

@@ -52,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     extra = {"data": [str(p) for p in args.data]}
     population = None
     if args.population:
-        from chicken_traffic.population import fit_population
+        from chicken_traffic.fit.population import fit_population
 
         population = fit_population(kept.subject, fit.fitted_state(kept, args.state), kept.slow, tuple(args.u_bounds))
         population_files = _write_population(population, args.out, plots=not args.no_plots)
@@ -73,7 +73,7 @@ def _write_population(population, out: Path, plots: bool) -> list[Path]:
     """Each subject's posterior mean penalty as CSV, and the population figure."""
     import csv
 
-    from chicken_traffic.population import plot_population
+    from chicken_traffic.fit.population import plot_population
 
     out.mkdir(parents=True, exist_ok=True)
     path = out / "population_subjects.csv"
@@ -93,4 +93,4 @@ def _progress_bar():
         from tqdm import tqdm
     except ImportError:
         return None
-    return lambda grid: tqdm(grid, desc="likelihood grid", unit="penalty", file=sys.stderr, leave=False)
+    return lambda blocks: tqdm(blocks, desc="likelihood grid", unit="block", file=sys.stderr, leave=False)

@@ -1,0 +1,135 @@
+"""Readers: CSV, Parquet and ``/chicken_game_info`` MCAP recordings into columns and observations."""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+
+from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.fit.observations import _ALIASES, Observations, observations_from_columns
+from chicken_traffic.fit.settings import _settings
+
+GAME_INFO_TOPIC = "/chicken_game_info"
+
+
+def read_observations(paths: str | Path | Sequence[str | Path], config: Mapping[str, Any] | None = None) -> Observations:
+    """Read one or more files: ``.csv`` or ``.parquet`` (our columns or the SUMO runner's
+    ``decisions.csv``), ``.mcap`` (``/chicken_game_info`` recordings; subject = file stem).
+
+    Crossings of different files are always different crossings (with several files, each
+    crossing is named ``file:crossing``); a subject may walk in several files.
+    """
+    paths = [Path(paths)] if isinstance(paths, (str, Path)) else [Path(p) for p in paths]
+    if not paths:
+        raise ChickenInputError("no data files given")
+    merged: dict[str, list[Any]] = {}
+    for path in paths:
+        columns = _read_columns(path, config)
+        if merged and set(columns) != set(merged):
+            raise ChickenInputError(f"{path} has columns {sorted(columns)}, unlike the files before it ({sorted(merged)})")
+        crossing = next((name for name in _ALIASES["crossing"] if name in columns), None)
+        if len(paths) > 1 and crossing is not None:
+            columns[crossing] = [f"{path}:{value}" for value in columns[crossing]]
+        for name, values in columns.items():
+            merged.setdefault(name, []).extend(values)
+    return observations_from_columns(merged, config)
+
+
+def _read_columns(path: Path, config: Mapping[str, Any] | None) -> dict[str, list[Any]]:
+    suffix = path.suffix.lower()
+    if suffix == ".csv":
+        return read_csv_columns(path)
+    if suffix == ".parquet":
+        return read_parquet_columns(path)
+    if suffix == ".mcap":
+        return read_game_info_columns(path, config)
+    raise ChickenInputError(f"{path}: unknown data format {suffix or '(no suffix)'}; allowed: .csv, .parquet, .mcap")
+
+
+def read_csv_columns(path: str | Path) -> dict[str, list[str]]:
+    """A CSV file's columns by header name (values as text)."""
+    with Path(path).open(newline="") as handle:
+        reader = csv.reader(handle)
+        header = next(reader, None)
+        if not header:
+            raise ChickenInputError(f"{path}: empty file, expected a header row")
+        header = [name.strip() for name in header]
+        columns: dict[str, list[str]] = {name: [] for name in header}
+        for line, row in enumerate(reader, start=2):
+            if not row:
+                continue
+            if len(row) != len(header):
+                raise ChickenInputError(f"{path}, line {line}: {len(row)} fields, the header has {len(header)}")
+            for name, value in zip(header, row):
+                columns[name].append(value)
+    return columns
+
+
+def read_parquet_columns(path: str | Path) -> dict[str, list[Any]]:
+    """A Parquet file's columns by name (needs pyarrow)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    try:
+        table = pq.read_table(path)
+    except pa.ArrowInvalid as exc:
+        raise ChickenInputError(f"{path}: not a readable Parquet file ({exc})") from None
+    return table.to_pydict()
+
+
+def read_game_info_columns(path: str | Path, config: Mapping[str, Any] | None = None) -> dict[str, list[Any]]:
+    """Observation columns from the ``/chicken_game_info`` messages of one ``.mcap`` recording.
+
+    ``pod2_msgs/msg/GameInfo``: player 1 is the vehicle, player 2 the pedestrian. One recording
+    is one subject (the file stem). Time is the header stamp (the log time when the stamp is
+    zero). A box count of -1 means no conflict (the project's ROS node writes that), a pose at
+    exactly (0, 0, 0) no pedestrian position. A crossing ends where messages pause for more than
+    ``crossing_gap_s`` or the pedestrian's box count rises more than 2 above its last known value
+    (walked back to the start). ``game_played`` is the interesting flag; distances are box counts
+    times the box sizes; the pedestrian's action is inferred from the motion of ``player2_pose``
+    over the next decision period.
+    """
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    settings = _settings(config)
+    rows: list[tuple[float, bool, int, int, float, float]] = []
+    with Path(path).open("rb") as handle:
+        try:
+            reader = make_reader(handle, decoder_factories=[DecoderFactory()])
+            for _, _, message, info in reader.iter_decoded_messages(topics=[GAME_INFO_TOPIC]):
+                stamp = info.header.stamp.sec + info.header.stamp.nanosec * 1e-9
+                position = info.player2_pose.position
+                origin = position.x == position.y == position.z == 0.0
+                rows.append((stamp or message.log_time * 1e-9, bool(info.game_played), int(info.player1discrete),
+                             int(info.player2discrete), math.nan if origin else float(position.x), math.nan if origin else float(position.y)))
+        except McapError as exc:
+            raise ChickenInputError(f"{path}: not a readable mcap recording of {GAME_INFO_TOPIC} ({type(exc).__name__}: {exc})") from None
+        except AttributeError as exc:  # another message type on the topic
+            raise ChickenInputError(f"{path}: {GAME_INFO_TOPIC} messages are not pod2_msgs/msg/GameInfo ({exc})") from None
+    if not rows:
+        raise ChickenInputError(f"{path}: no {GAME_INFO_TOPIC} messages")
+    rows.sort(key=lambda row: row[0])
+    time, played, vehicle_boxes, pedestrian_boxes, x, y = (list(column) for column in zip(*rows))
+    crossing, number, last_known = [], 0, None
+    for index, boxes in enumerate(pedestrian_boxes):
+        rose = boxes >= 0 and last_known is not None and boxes > last_known + 2
+        if index and (time[index] - time[index - 1] > settings["crossing_gap_s"] or rose):
+            number, last_known = number + 1, None
+        last_known = boxes if boxes >= 0 else last_known
+        crossing.append(number)
+    return {
+        "subject": [Path(path).stem] * len(time),
+        "crossing": crossing,
+        "time_s": time,
+        "pedestrian_boxes": pedestrian_boxes,
+        "vehicle_boxes": vehicle_boxes,
+        "interesting": played,
+        "pedestrian_x": x,
+        "pedestrian_y": y,
+    }
