@@ -65,6 +65,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 FREE, KEEP_OPTION, BRAKE, EMERGENCY, COMMITTED = "free", "keep-option", "brake", "emergency", "committed"
 STATES = (FREE, KEEP_OPTION, BRAKE, EMERGENCY, COMMITTED)
@@ -225,28 +226,29 @@ def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: An
     return EnvelopeDecision(cap=cap, state=state.astype(object), can_stop=can_stop, pedestrian_inside=inside)
 
 
-def breaks_assumption(across: float, walk: float, last_across: float, last_walk: float, low: float, high: float,
-                      fast: float, assumption: str) -> bool:
+def breaks_assumption(across: ArrayLike, walk: ArrayLike, last_across: ArrayLike, last_walk: ArrayLike, low: ArrayLike,
+                      high: ArrayLike, fast: float, assumption: str) -> np.ndarray:
     """Whether a person's step from (``last_across``, ``last_walk``) to (``across``, ``walk``) breaks the
     envelope's pedestrian assumption (see the module docstring), the band being (``low``, ``high``):
     faster than FAST toward the band; with ``"walking"`` also slowing inside the band below
-    ``min(last_walk, WALK_ON_FRACTION * fast)``, or coming back into it from past it."""
-    if walk > fast + VIOLATION_TOLERANCE_MPS:
-        return True
+    ``min(last_walk, WALK_ON_FRACTION * fast)``, or coming back into it from past it. Element-wise
+    over arrays; NaN (no step before) breaks nothing but the speed rule."""
+    across, walk, last_across, last_walk, low, high = (np.asarray(a, dtype=float) for a in (across, walk, last_across, last_walk, low, high))
+    too_fast = walk > fast + VIOLATION_TOLERANCE_MPS
     if assumption != "walking":
-        return False
-    inside = low <= across < high
-    floor = min(last_walk, WALK_ON_FRACTION * fast)
-    return (inside and last_walk >= STANDING_SPEED_MPS and walk < floor - VIOLATION_TOLERANCE_MPS) or (
-        last_across >= high and across < high)
+        return too_fast
+    inside = (low <= across) & (across < high)
+    floor = np.minimum(last_walk, WALK_ON_FRACTION * fast)
+    return too_fast | (inside & (last_walk >= STANDING_SPEED_MPS) & (walk < floor - VIOLATION_TOLERANCE_MPS)) | (
+        (last_across >= high) & (across < high))
 
 
-def walked_into_standing_vehicle(vehicle_speed: float, last_vehicle_speed: float) -> bool:
+def walked_into_standing_vehicle(vehicle_speed: ArrayLike, last_vehicle_speed: ArrayLike) -> np.ndarray:
     """Whether a contact that begins now was the person walking into a vehicle at a standstill: the
     vehicle stands (slower than ``STANDING_SPEED_MPS``) now and stood at the step before, so it did
     not arrive onto the person. Under both assumptions that is the person's doing (RSS does not blame
-    a car at a standstill); NaN (no step before) is not standing."""
-    return vehicle_speed < STANDING_SPEED_MPS and last_vehicle_speed < STANDING_SPEED_MPS
+    a car at a standstill); NaN (no step before) is not standing. Element-wise over arrays."""
+    return (np.asarray(vehicle_speed, dtype=float) < STANDING_SPEED_MPS) & (np.asarray(last_vehicle_speed, dtype=float) < STANDING_SPEED_MPS)
 
 
 def clean_multiplier(value: Any) -> np.ndarray:

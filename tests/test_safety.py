@@ -209,7 +209,7 @@ def test_clearing_first_counts_the_turns_speed_limit():
     (0.0, float("nan"), False),  # no step before: nothing shows it stood
 ])
 def test_a_contact_with_a_car_at_a_standstill_is_the_persons(speed, last_speed, walked_in):
-    assert walked_into_standing_vehicle(speed, last_speed) is walked_in
+    assert bool(walked_into_standing_vehicle(speed, last_speed)) is walked_in
 
 
 @pytest.mark.parametrize("reach, state", [(None, FREE), (2.6, KEEP_OPTION), (9.0, FREE), (float("nan"), FREE)])

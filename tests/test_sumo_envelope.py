@@ -13,7 +13,7 @@ import traci.constants as tc
 from chicken_traffic.safety import breaks_assumption
 from chicken_traffic.sumo import envelope
 from chicken_traffic.sumo.conflicts import build_conflict_map
-from chicken_traffic.sumo.metrics import Interaction
+from chicken_traffic.sumo.metrics import judge_person, vehicle_at_fault
 from chicken_traffic.sumo.nets import resolve_net
 from chicken_traffic.sumo.pairing import PairFinder, Person, Vehicle
 from chicken_traffic.sumo.runner import simulate
@@ -80,7 +80,7 @@ def test_behind_a_stuck_leader_a_car_keeps_the_option_instead_of_clearing_first(
 ])
 def test_what_breaks_the_walking_assumption(step, broken):
     across, walk, last_across, last_walk = step
-    assert breaks_assumption(across, walk, last_across, last_walk, -1.84, 1.84, 1.3, "walking") is broken
+    assert bool(breaks_assumption(across, walk, last_across, last_walk, -1.84, 1.84, 1.3, "walking")) is broken
 
 
 def test_every_contact_in_sumos_output_is_counted_once(tmp_path):
@@ -98,17 +98,17 @@ def test_every_contact_in_sumos_output_is_counted_once(tmp_path):
 
 
 def test_fault_is_the_vehicles_unless_the_person_broke_the_assumption_when_it_could_not_stop():
-    contact = dict(interaction_id=0, vehicle_id="v", pedestrian_id="p", crossing_id="c", start_time_s=0.0,
-                   vehicle_controlled=True, collision_sumo=True)
-    assert Interaction(**contact).vehicle_at_fault
-    assert Interaction(**contact, pedestrian_broke_assumption=True, vehicle_could_stop_then=True).vehicle_at_fault
-    assert not Interaction(**contact, pedestrian_broke_assumption=True).vehicle_at_fault
-    assert not Interaction(**{**contact, "collision_sumo": False}).vehicle_at_fault
+    yes, no = np.array([True]), np.array([False])
+    assert vehicle_at_fault(yes, no, no) and vehicle_at_fault(yes, yes, yes)
+    assert not vehicle_at_fault(yes, yes, no) and not vehicle_at_fault(no, no, no)
+    # (broke, could_stop_then) after a step; arguments: broke, could_stop_then, breaking, walked_in, appeared, can_stop
+    assert judge_person(no, no, yes, no, no, yes) == (True, True)  # broke while the vehicle could still stop
+    assert judge_person(no, no, yes, no, no, no) == (True, False)
+    assert judge_person(yes, no, yes, no, no, yes) == (True, False)  # only the first break counts
+    assert judge_person(yes, yes, no, yes, no, yes) == (True, False)  # walked into a standing car: excused
     # a person SUMO inserts next to the crossing: not the vehicle's doing only if it could no longer stop
-    unavoidable, avoidable = Interaction(**contact), Interaction(**contact)
-    unavoidable.appeared(vehicle_can_stop=False)
-    avoidable.appeared(vehicle_can_stop=True)
-    assert not unavoidable.vehicle_at_fault and avoidable.vehicle_at_fault
+    assert judge_person(no, no, no, no, yes, no) == (True, False)
+    assert judge_person(no, no, no, no, yes, yes) == (False, False)
 
 
 def test_an_emergency_stop_brakes_at_emergency_decel_within_the_step_and_never_harder(tmp_path):

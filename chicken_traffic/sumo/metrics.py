@@ -14,7 +14,6 @@ import json
 import math
 import os
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -80,87 +79,57 @@ def near_miss(vehicle_distance: np.ndarray, pedestrian_distance: np.ndarray, veh
     return vehicle_in & pedestrian_in
 
 
-@dataclass
-class Interaction:
-    """The running record of one interaction."""
+PASSED_FIRST = ("none", "vehicle", "pedestrian", "tie")
+"""``passed_first`` of an interaction, by its code in :attr:`Recorder.columns`."""
+FIRST_ACTIONS = ("", "FAST", "SLOW")
+"""The first decision's ``vehicle_action`` / ``pedestrian_action``, by code (0: no decision yet)."""
+_TABLE_COLUMNS = {
+    # name: (dtype, value of a newly opened interaction)
+    "interaction_id": (np.int64, -1), "start_time_s": (float, math.nan), "vehicle_controlled": (bool, False),
+    "decisions": (np.int64, 0), "games_played": (np.int64, 0),
+    "vehicle_boxes": (np.int64, -1), "pedestrian_boxes": (np.int64, -1),
+    "vehicle_yield_prob": (float, math.nan), "pedestrian_yield_prob": (float, math.nan),
+    "vehicle_action": (np.int8, 0), "pedestrian_action": (np.int8, 0),
+    "vehicle_slow_steps": (np.int64, 0), "pedestrian_slow_steps": (np.int64, 0),
+    "vehicle_min_speed_mps": (float, math.inf), "pedestrian_min_speed_mps": (float, math.inf),
+    "passed_first": (np.int8, 0), "min_separation_m": (float, math.inf), "near_miss": (bool, False),
+    "collision_sumo": (bool, False), "collision_geometric": (bool, False),
+    "envelope_brake": (bool, False),  # the safety envelope braked this vehicle for this pedestrian at least once
+    "emergency_stop": (bool, False),  # ... at its maximum deceleration: the game's crash cell reached without contact
+    # the person did what the envelope assumes it does not (chicken_traffic.safety): moved faster than FAST
+    # toward the band, stopped in it, came back into it, walked into a vehicle standing still, or was
+    # inserted by SUMO (departed) where the vehicle could no longer stop for it
+    "pedestrian_broke_assumption": (bool, False),
+    "vehicle_could_stop_then": (bool, False),  # when it first did, the vehicle could still stop before the zone
+    "last_across": (float, math.nan), "last_walk": (float, math.nan),
+    "vehicle_u_crash": (float, math.nan), "pedestrian_u_crash": (float, math.nan),  # the agents' own penalties (s)
+}
 
-    interaction_id: int
-    vehicle_id: str
-    pedestrian_id: str
-    crossing_id: str
-    start_time_s: float
-    vehicle_controlled: bool
-    end_time_s: float = math.nan
-    decisions: int = 0
-    games_played: int = 0
-    first: dict[str, Any] = field(default_factory=dict)
-    vehicle_slow_steps: int = 0
-    pedestrian_slow_steps: int = 0
-    vehicle_min_speed_mps: float = math.inf
-    pedestrian_min_speed_mps: float = math.inf
-    passed_first: str = "none"
-    min_separation_m: float = math.inf
-    near_miss: bool = False
-    collision_sumo: bool = False
-    collision_geometric: bool = False
-    envelope_brake: bool = False
-    """The safety envelope braked this vehicle for this pedestrian at least once."""
-    emergency_stop: bool = False
-    """... at its maximum deceleration: the game's crash cell reached without contact."""
-    pedestrian_broke_assumption: bool = False
-    """The person did what the envelope assumes it does not (chicken_traffic.safety): moved faster
-    than FAST toward the band, stopped in it, came back into it, walked into a vehicle standing
-    still, or was inserted by SUMO (departed) where the vehicle could no longer stop for it."""
-    vehicle_could_stop_then: bool = False
-    """When it first did, the vehicle could still stop before the zone."""
-    last_across: float = math.nan
-    last_walk: float = math.nan
-    vehicle_u_crash: float = math.nan
-    """The vehicle's and the pedestrian's own crash penalties (s) in this interaction."""
-    pedestrian_u_crash: float = math.nan
 
-    @property
-    def collision(self) -> bool:
-        return self.collision_sumo or self.collision_geometric
+def vehicle_at_fault(collision: np.ndarray, broke_assumption: np.ndarray, could_stop_then: np.ndarray) -> np.ndarray:
+    """A contact the vehicle could have avoided: the person kept to the assumption, or broke it while
+    the vehicle could still stop. Element-wise."""
+    return collision & (~broke_assumption | could_stop_then)
 
-    def appeared(self, vehicle_can_stop: bool) -> None:
-        """The person was just inserted by SUMO (departed) in this pair: where the vehicle could no
-        longer stop for it, whatever follows is not the vehicle's doing (no sensor sees a person
-        before it exists); where it could, the vehicle still answers for it."""
-        if not vehicle_can_stop:
-            self.pedestrian_broke_assumption, self.vehicle_could_stop_then = True, False
 
-    @property
-    def vehicle_at_fault(self) -> bool:
-        """A contact the vehicle could have avoided: the person kept to the assumption, or broke it
-        while the vehicle could still stop."""
-        return self.collision and (not self.pedestrian_broke_assumption or self.vehicle_could_stop_then)
-
-    def row(self) -> dict[str, Any]:
-        first = self.first
-        return {
-            "interaction_id": self.interaction_id, "vehicle_id": self.vehicle_id, "pedestrian_id": self.pedestrian_id,
-            "crossing_id": self.crossing_id, "start_time_s": self.start_time_s, "end_time_s": self.end_time_s,
-            "vehicle_controlled": int(self.vehicle_controlled), "decisions": self.decisions, "games_played": self.games_played,
-            "vehicle_boxes": first.get("vehicle_boxes", ""), "pedestrian_boxes": first.get("pedestrian_boxes", ""),
-            "vehicle_yield_prob": first.get("vehicle_yield_prob", ""), "pedestrian_yield_prob": first.get("pedestrian_yield_prob", ""),
-            "vehicle_action": first.get("vehicle_action", ""), "pedestrian_action": first.get("pedestrian_action", ""),
-            "vehicle_slow_steps": self.vehicle_slow_steps, "pedestrian_slow_steps": self.pedestrian_slow_steps,
-            "vehicle_min_speed_mps": round(self.vehicle_min_speed_mps, 4),
-            "pedestrian_min_speed_mps": round(self.pedestrian_min_speed_mps, 4),
-            "passed_first": self.passed_first, "min_separation_m": round(self.min_separation_m, 3),
-            "near_miss": int(self.near_miss), "collision_sumo": int(self.collision_sumo),
-            "collision_geometric": int(self.collision_geometric),
-            "collision": int(self.collision),
-            "envelope_brake": int(self.envelope_brake), "emergency_stop": int(self.emergency_stop),
-            "pedestrian_broke_assumption": int(self.pedestrian_broke_assumption),
-            "collision_vehicle_at_fault": int(self.vehicle_at_fault),
-            "vehicle_u_crash": round(self.vehicle_u_crash, 4), "pedestrian_u_crash": round(self.pedestrian_u_crash, 4),
-        }
+def judge_person(broke: np.ndarray, could_stop_then: np.ndarray, breaking: np.ndarray, walked_in: np.ndarray,
+                 appeared: np.ndarray, vehicle_can_stop: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """This step's ``(pedestrian_broke_assumption, vehicle_could_stop_then)`` of interactions, element-wise:
+    a person breaking the assumption for the first time keeps whether the vehicle could still stop
+    then; walking into a standing vehicle, or being inserted by SUMO where the vehicle can no longer
+    stop (no sensor sees a person before it exists), is never the vehicle's doing."""
+    could_stop_then = np.where(breaking & ~broke, vehicle_can_stop, could_stop_then)
+    excused = walked_in | (appeared & ~vehicle_can_stop)
+    return broke | breaking | excused, could_stop_then & ~excused
 
 
 class Recorder:
-    """Streams decisions and interactions to ``out_dir`` and keeps the counts for the summary."""
+    """Streams decisions and interactions to ``out_dir`` and keeps the counts for the summary.
+
+    The open interactions are rows of column arrays (:attr:`columns`, names of ``_TABLE_COLUMNS``),
+    so a decision step updates all its pairs in a few numpy operations; a closed interaction's row
+    is written to ``interactions.csv`` and reused. Decision rows go out as record batches.
+    """
 
     def __init__(self, out_dir: Path, decisions: bool = True, compressed: bool = False) -> None:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -168,44 +137,100 @@ class Recorder:
         decisions_path = out_dir / output_name("decisions.csv", compressed)
         for earlier in ("decisions.csv", "decisions.csv.gz"):  # never leave an earlier run's rows beside this run's
             (out_dir / earlier).unlink(missing_ok=True)
-        self._decisions_file = open_text(decisions_path, "w") if decisions else None
+        self._decisions_file = None
+        if decisions:
+            self._decisions_file = gzip.open(decisions_path, "wb") if compressed else decisions_path.open("wb")
+            self._decisions_file.write((",".join(DECISION_COLUMNS) + "\n").encode())
+        self.records_decisions = decisions
         self._interactions_file = open_text(out_dir / output_name("interactions.csv", compressed), "w")
-        self.decisions = csv.writer(self._decisions_file) if decisions else None
-        """Rows in DECISION_COLUMNS order; None when per-step decisions are not recorded."""
         self.interactions = csv.DictWriter(self._interactions_file, INTERACTION_COLUMNS)
-        if self.decisions is not None:
-            self.decisions.writerow(DECISION_COLUMNS)
         self.interactions.writeheader()
-        self.open: dict[tuple[str, str, str], Interaction] = {}
+        self.open: dict[tuple[str, str, str], int] = {}
+        """(vehicle, pedestrian, crossing) of each open interaction -> its row in :attr:`columns`."""
+        self.columns = {name: np.full(0, default, dtype=dtype) for name, (dtype, default) in _TABLE_COLUMNS.items()}
+        self._free: list[int] = []
         self.finished = {"interactions": 0, "games_played": 0, "near_misses": 0, "collisions": 0,
                          "collisions_sumo": 0, "collisions_geometric": 0, "collisions_vehicle_at_fault": 0,
                          "collisions_pedestrian_caused": 0, "emergency_stops": 0, "envelope_brakes": 0}
         self.games_played = 0
         self._next_id = 0
 
-    def interaction(self, key: tuple[str, str, str], time_s: float, vehicle_controlled: bool) -> Interaction:
-        """The open interaction of ``key`` (vehicle, pedestrian, crossing), opened if new."""
-        if key not in self.open:
-            self.open[key] = Interaction(self._next_id, *key, start_time_s=time_s, vehicle_controlled=vehicle_controlled)
-            self._next_id += 1
-        return self.open[key]
+    def rows(self, keys: list[tuple[str, str, str]], time_s: float, vehicle_controlled: np.ndarray) -> np.ndarray:
+        """The rows of the open interactions of ``keys`` (vehicle, pedestrian, crossing), opened if new."""
+        new = [i for i, key in enumerate(keys) if key not in self.open]
+        if len(new) > len(self._free):
+            self._grow(len(new) - len(self._free))
+        if new:
+            rows = np.array([self._free.pop() for _ in new])
+            for i, row in zip(new, rows.tolist()):
+                self.open[keys[i]] = row
+            for name, (_, default) in _TABLE_COLUMNS.items():
+                self.columns[name][rows] = default
+            self.columns["interaction_id"][rows] = np.arange(self._next_id, self._next_id + len(new))
+            self.columns["start_time_s"][rows] = time_s
+            self.columns["vehicle_controlled"][rows] = np.asarray(vehicle_controlled, dtype=bool)[new]
+            self._next_id += len(new)
+        return np.array([self.open[key] for key in keys], dtype=np.int64)
+
+    def _grow(self, at_least: int) -> None:
+        size = len(self.columns["interaction_id"])
+        added = max(at_least, size, 256)
+        for name, (dtype, default) in _TABLE_COLUMNS.items():
+            self.columns[name] = np.concatenate([self.columns[name], np.full(added, default, dtype=dtype)])
+        self._free.extend(range(size + added - 1, size - 1, -1))
+
+    def write_decisions(self, columns: dict[str, Any]) -> None:
+        """Append decision rows, one per element of the arrays of ``columns`` (every name of
+        ``DECISION_COLUMNS``); NaN numbers are written empty."""
+        import pyarrow as pa
+        import pyarrow.csv as pa_csv
+
+        arrays = []
+        for name in DECISION_COLUMNS:
+            values = columns[name]
+            if isinstance(values, np.ndarray) and values.dtype.kind == "f":
+                arrays.append(pa.array(values, mask=np.isnan(values)))
+            else:
+                arrays.append(pa.array(values))
+        pa_csv.write_csv(pa.Table.from_arrays(arrays, names=DECISION_COLUMNS), self._decisions_file,
+                         pa_csv.WriteOptions(include_header=False))
 
     def close(self, key: tuple[str, str, str], time_s: float) -> None:
         """Finish an interaction: write its row and add it to the counts."""
-        record = self.open.pop(key)
-        record.end_time_s = time_s
-        row = record.row()
-        self.interactions.writerow(row)
-        self.finished["interactions"] += 1
-        self.finished["games_played"] += int(record.games_played > 0)
-        self.finished["near_misses"] += row["near_miss"]
-        self.finished["collisions"] += row["collision"]
-        self.finished["collisions_sumo"] += row["collision_sumo"]
-        self.finished["collisions_geometric"] += row["collision_geometric"]
-        self.finished["collisions_vehicle_at_fault"] += row["collision_vehicle_at_fault"]
-        self.finished["collisions_pedestrian_caused"] += row["collision"] - row["collision_vehicle_at_fault"]
-        self.finished["emergency_stops"] += row["emergency_stop"]
-        self.finished["envelope_brakes"] += row["envelope_brake"]
+        row = self.open.pop(key)
+        c = {name: column[row].item() for name, column in self.columns.items()}
+        collision = c["collision_sumo"] or c["collision_geometric"]
+        at_fault = bool(vehicle_at_fault(collision, c["pedestrian_broke_assumption"], c["vehicle_could_stop_then"]))
+        seen = c["vehicle_action"] != 0  # a decision was recorded: its first one's numbers are shown
+        shown = lambda number: number if seen else ""
+        self.interactions.writerow({
+            "interaction_id": c["interaction_id"], "vehicle_id": key[0], "pedestrian_id": key[1], "crossing_id": key[2],
+            "start_time_s": c["start_time_s"], "end_time_s": time_s, "vehicle_controlled": int(c["vehicle_controlled"]),
+            "decisions": c["decisions"], "games_played": c["games_played"],
+            "vehicle_boxes": shown(c["vehicle_boxes"]), "pedestrian_boxes": shown(c["pedestrian_boxes"]),
+            "vehicle_yield_prob": _text(c["vehicle_yield_prob"]), "pedestrian_yield_prob": _text(c["pedestrian_yield_prob"]),
+            "vehicle_action": FIRST_ACTIONS[c["vehicle_action"]], "pedestrian_action": FIRST_ACTIONS[c["pedestrian_action"]],
+            "vehicle_slow_steps": c["vehicle_slow_steps"], "pedestrian_slow_steps": c["pedestrian_slow_steps"],
+            "vehicle_min_speed_mps": round(c["vehicle_min_speed_mps"], 4), "pedestrian_min_speed_mps": round(c["pedestrian_min_speed_mps"], 4),
+            "passed_first": PASSED_FIRST[c["passed_first"]], "min_separation_m": round(c["min_separation_m"], 3),
+            "near_miss": int(c["near_miss"]), "collision_sumo": int(c["collision_sumo"]),
+            "collision_geometric": int(c["collision_geometric"]), "collision": int(collision),
+            "envelope_brake": int(c["envelope_brake"]), "emergency_stop": int(c["emergency_stop"]),
+            "pedestrian_broke_assumption": int(c["pedestrian_broke_assumption"]), "collision_vehicle_at_fault": int(at_fault),
+            "vehicle_u_crash": round(c["vehicle_u_crash"], 4), "pedestrian_u_crash": round(c["pedestrian_u_crash"], 4),
+        })
+        self._free.append(row)
+        counts = self.finished
+        counts["interactions"] += 1
+        counts["games_played"] += int(c["games_played"] > 0)
+        counts["near_misses"] += int(c["near_miss"])
+        counts["collisions"] += int(collision)
+        counts["collisions_sumo"] += int(c["collision_sumo"])
+        counts["collisions_geometric"] += int(c["collision_geometric"])
+        counts["collisions_vehicle_at_fault"] += int(at_fault)
+        counts["collisions_pedestrian_caused"] += int(collision) - int(at_fault)
+        counts["emergency_stops"] += int(c["emergency_stop"])
+        counts["envelope_brakes"] += int(c["envelope_brake"])
 
     def close_all(self, time_s: float) -> None:
         for key in list(self.open):
@@ -218,6 +243,11 @@ class Recorder:
         for handle in (self._decisions_file, self._interactions_file):
             if handle:
                 handle.close()
+
+
+def _text(value: float) -> str:
+    """A number as CSV text with 4 decimals; empty where NaN (no game, no command)."""
+    return "" if value != value else f"{value:.4f}"
 
 
 def agent_delays(tripinfo: Path, agents_csv: Path) -> dict[str, Any]:

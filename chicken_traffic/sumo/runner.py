@@ -337,93 +337,112 @@ class Run:
 
     def _record(self, pairs, live, vd, pd, vehicle_command, pedestrian_command, judged: EnvelopeDecision, enveloped: bool,
                 penalties: dict[str, np.ndarray], now: float, recorder: metrics.Recorder) -> None:
+        """Update every pair's interaction (column-wise: each rule below is one operation over all
+        pairs) and write the live pairs' decision rows."""
         sc = self.scenario
         angle, chord = envelope.body_chord(pairs, sc["vehicles"]["length_m"])
         gap = metrics.separation(np.stack(pairs["person_xy"]), np.stack(pairs["vehicle_xy"]), angle, chord,
                                  sc["vehicles"]["width_m"], sc["pedestrians"]["width_m"] / 2)
         dv, dp = pairs["vehicle_distance"], pairs["pedestrian_distance"]
-        near = metrics.near_miss(dv, dp, pairs["vehicle_speed"], pairs["person_speed"], sc["decision_period_s"],
+        vehicle_speed, person_speed = pairs["vehicle_speed"], pairs["person_speed"]
+        near = metrics.near_miss(dv, dp, vehicle_speed, person_speed, sc["decision_period_s"],
                                  sc["vehicles"]["length_m"], sc["vehicles"]["width_m"], sc["pedestrians"]["width_m"] / 2)
-        shown_vehicle = np.where(pairs["vehicle_speed"] < SHOWN_SLOW_FRACTION * pairs["vehicle_desired"], SLOW, FAST)
-        shown_person = np.where(pairs["person_speed"] < SHOWN_SLOW_FRACTION * sc["pedestrians"]["speed_mps"], SLOW, FAST)
-        controlled = np.array([self.vehicles[v].controlled for v in pairs["vehicle"]], dtype=bool)
-        vehicle_action = np.where(controlled & self.vehicle_policy.plays_chicken, vd.action, shown_vehicle).tolist()
-        pedestrian_action = (pd.action if self.pedestrian_policy == "chicken" else shown_person).tolist()
-        vehicle_policy = np.where(controlled, self.policy, "sumo-default").tolist()
-        # plain Python values: per-element numpy access is the slow part of a step with 1,000s of agents
-        dv_list, dp_list, gap_list, near_list = dv.tolist(), dp.tolist(), gap.tolist(), near.tolist()
-        live_list, interesting = live.tolist(), vd.interesting.tolist()
-        vehicle_speed, person_speed = pairs["vehicle_speed"].tolist(), pairs["person_speed"].tolist()
-        states, can_stop = judged.state.tolist(), judged.can_stop.tolist()
-        across, walk = pairs["person_across"].tolist(), pairs["person_walk"].tolist()
-        band_low, band_high = envelope.band(pairs)
-        low, high = band_low.tolist(), band_high.tolist()
-        fast, assumption = sc["pedestrians"]["speed_mps"], sc["envelope"]["assumption"]
-        numbers = [vd.vehicle_boxes.tolist(), vd.pedestrian_boxes.tolist(), vd.game_boxes.tolist(), vd.reason.tolist(),
-                   # each agent's own yield probability: they differ between the two games with beliefs = "own"
-                   _texts(vd.vehicle_yield_prob), _texts(pd.pedestrian_yield_prob), _texts(vehicle_command), _texts(pedestrian_command),
-                   _texts(penalties["vehicle"]), _texts(penalties["pedestrian"])]
-        numbers = list(zip(*numbers))  # one tuple per pair
-        time_text = f"{now:g}"
-        vehicle_u_crash, pedestrian_u_crash = penalties["vehicle"].tolist(), penalties["pedestrian"].tolist()
+        vehicle_ids, person_ids = pairs["vehicle"].tolist(), pairs["person"].tolist()
+        keys = list(zip(vehicle_ids, person_ids, pairs["crossing"].tolist()))
+        controlled = np.array([self.vehicles[v].controlled for v in vehicle_ids], dtype=bool)
         distance, clear = envelope.zone(pairs, sc)
+        band_low, band_high = envelope.band(pairs)
         # a pair first met past the conflict point is an interaction while the vehicle's body is still on
         # the crossing ahead of the person (people walk into a car standing there)
-        tracked = (live | ((distance + clear > 0) & (pairs["person_across"] < band_high))).tolist()
-        keys = list(zip(pairs["vehicle"].tolist(), pairs["person"].tolist(), pairs["crossing"].tolist()))
-        reported_at = self._attribute_contacts(keys, [t or k in recorder.open for t, k in zip(tracked, keys)], gap_list)
-        seen = set()
-        for i, key in enumerate(keys):
-            if key not in recorder.open and not tracked[i]:
-                continue  # first met with both past the conflict: not an interaction
-            seen.add(key)
-            record = recorder.interaction(key, now, bool(controlled[i]))
-            record.vehicle_u_crash, record.pedestrian_u_crash = vehicle_u_crash[i], pedestrian_u_crash[i]
-            record.min_separation_m = min(record.min_separation_m, gap_list[i])
-            record.vehicle_min_speed_mps = min(record.vehicle_min_speed_mps, vehicle_speed[i])
-            record.pedestrian_min_speed_mps = min(record.pedestrian_min_speed_mps, person_speed[i])
-            record.near_miss |= near_list[i]
-            overlap, reported = gap_list[i] < 0, i in reported_at
-            # what the person did before any contact (after it, it is pushed about): did it keep to the assumption?
-            if not (record.collision or overlap or reported or record.pedestrian_broke_assumption) and record.last_across == record.last_across:
-                if breaks_assumption(across[i], walk[i], record.last_across, record.last_walk, low[i], high[i], fast, assumption):
-                    record.pedestrian_broke_assumption, record.vehicle_could_stop_then = True, can_stop[i]
-            if (overlap or reported) and not (record.collision or record.pedestrian_broke_assumption) and \
-                    walked_into_standing_vehicle(vehicle_speed[i], self._last_speeds.get(key[0], np.nan)):
-                record.pedestrian_broke_assumption, record.vehicle_could_stop_then = True, False
-            if key[1] in self._appeared:
-                record.appeared(can_stop[i])
-            record.last_across, record.last_walk = across[i], walk[i]
-            record.collision_geometric |= overlap
-            record.collision_sumo |= reported
-            if enveloped and controlled[i]:
-                record.emergency_stop |= states[i] == EMERGENCY
-                record.envelope_brake |= states[i] == BRAKE
-            if record.passed_first == "none" and (dv_list[i] <= 0 or dp_list[i] <= 0):
-                record.passed_first = "tie" if dv_list[i] <= 0 and dp_list[i] <= 0 else ("vehicle" if dv_list[i] <= 0 else "pedestrian")
-            if not live_list[i]:
-                continue
-            vehicle_boxes, pedestrian_boxes, game_boxes, reason, v_prob, p_prob, v_command, p_command, v_crash, p_crash = numbers[i]
-            if recorder.decisions is not None:
-                recorder.decisions.writerow([
-                    time_text, record.interaction_id, *key, vehicle_policy[i], self.pedestrian_policy, f"{dv_list[i]:.3f}",
-                    f"{dp_list[i]:.3f}", vehicle_boxes, pedestrian_boxes, game_boxes, int(interesting[i]), reason, v_prob, p_prob,
-                    vehicle_action[i], pedestrian_action[i], f"{vehicle_speed[i]:.4f}", v_command, f"{person_speed[i]:.4f}", p_command,
-                    states[i] if enveloped and controlled[i] else "", v_crash, p_crash,
-                ])
-            record.decisions += 1
-            record.vehicle_slow_steps += vehicle_action[i] == SLOW
-            record.pedestrian_slow_steps += pedestrian_action[i] == SLOW
-            if interesting[i]:
-                record.games_played += 1
-                recorder.games_played += record.games_played == 1
-            if interesting[i] and record.games_played == 1 or not record.first:
-                record.first = {"vehicle_boxes": vehicle_boxes, "pedestrian_boxes": pedestrian_boxes, "vehicle_yield_prob": v_prob,
-                                "pedestrian_yield_prob": p_prob, "vehicle_action": vehicle_action[i],
-                                "pedestrian_action": pedestrian_action[i]}
-        self._close_missing(seen, now, recorder)
-        self._last_speeds = dict(zip(pairs["vehicle"].tolist(), vehicle_speed))
+        tracked = live | ((distance + clear > 0) & (pairs["person_across"] < band_high))
+        recorded = tracked | np.array([key in recorder.open for key in keys], dtype=bool)
+        reported = np.zeros(len(keys), dtype=bool)
+        reported[list(self._attribute_contacts(keys, recorded.tolist(), gap.tolist()))] = True
+        kept = np.flatnonzero(recorded)
+        rows = recorder.rows([keys[i] for i in kept], now, controlled[kept])
+        c = recorder.columns
+        take = lambda values: values[kept]
+        c["vehicle_u_crash"][rows], c["pedestrian_u_crash"][rows] = take(penalties["vehicle"]), take(penalties["pedestrian"])
+        c["min_separation_m"][rows] = np.minimum(c["min_separation_m"][rows], take(gap))
+        c["vehicle_min_speed_mps"][rows] = np.minimum(c["vehicle_min_speed_mps"][rows], take(vehicle_speed))
+        c["pedestrian_min_speed_mps"][rows] = np.minimum(c["pedestrian_min_speed_mps"][rows], take(person_speed))
+        c["near_miss"][rows] |= take(near)
+        overlap, contact = take(gap) < 0, take(reported)
+        collided_before = c["collision_sumo"][rows] | c["collision_geometric"][rows]
+        can_stop = take(judged.can_stop)
+        across, walk = take(pairs["person_across"]), take(pairs["person_walk"])
+        last_across, last_walk = c["last_across"][rows], c["last_walk"][rows]
+        # what the person did before any contact (after it, it is pushed about): did it keep to the assumption?
+        broke = c["pedestrian_broke_assumption"][rows]
+        judged_now = ~(collided_before | overlap | contact | broke) & ~np.isnan(last_across)
+        breaking = judged_now & breaks_assumption(across, walk, last_across, last_walk, take(band_low), take(band_high),
+                                                  sc["pedestrians"]["speed_mps"], sc["envelope"]["assumption"])
+        last_speed = np.array([self._last_speeds.get(vehicle_ids[i], np.nan) for i in kept.tolist()])
+        walked_in = (overlap | contact) & ~(collided_before | broke | breaking) & walked_into_standing_vehicle(take(vehicle_speed), last_speed)
+        appeared = np.array([person_ids[i] in self._appeared for i in kept.tolist()], dtype=bool)
+        c["pedestrian_broke_assumption"][rows], c["vehicle_could_stop_then"][rows] = metrics.judge_person(
+            broke, c["vehicle_could_stop_then"][rows], breaking, walked_in, appeared, can_stop)
+        c["last_across"][rows], c["last_walk"][rows] = across, walk
+        c["collision_geometric"][rows] |= overlap
+        c["collision_sumo"][rows] |= contact
+        if enveloped:
+            states = take(judged.state)
+            commanded = controlled[kept]
+            c["emergency_stop"][rows] |= commanded & (states == EMERGENCY)
+            c["envelope_brake"][rows] |= commanded & (states == BRAKE)
+        vehicle_past, person_past = take(dv) <= 0, take(dp) <= 0
+        passed = np.where(vehicle_past & person_past, 3, np.where(vehicle_past, 1, np.where(person_past, 2, 0)))
+        c["passed_first"][rows] = np.where(c["passed_first"][rows] == 0, passed, c["passed_first"][rows])
+        self._record_decisions(pairs, kept[live[kept]], rows[live[kept]], controlled, vd, pd, vehicle_command, pedestrian_command,
+                               judged if enveloped else None, penalties, now, recorder)
+        self._close_missing({keys[i] for i in kept.tolist()}, now, recorder)
+        self._last_speeds = dict(zip(vehicle_ids, vehicle_speed.tolist()))
         self._appeared = set()
+
+    def _record_decisions(self, pairs, live, rows, controlled, vd, pd, vehicle_command, pedestrian_command,
+                          decided: EnvelopeDecision | None, penalties: dict[str, np.ndarray], now: float,
+                          recorder: metrics.Recorder) -> None:
+        """The live pairs (indices ``live``, interaction rows ``rows``): decision counts, the first
+        decision and first game of each interaction, and the decision rows."""
+        sc = self.scenario
+        shown_vehicle = np.where(pairs["vehicle_speed"] < SHOWN_SLOW_FRACTION * pairs["vehicle_desired"], SLOW, FAST)
+        shown_person = np.where(pairs["person_speed"] < SHOWN_SLOW_FRACTION * sc["pedestrians"]["speed_mps"], SLOW, FAST)
+        vehicle_action = np.where(controlled & self.vehicle_policy.plays_chicken, vd.action, shown_vehicle)[live]
+        pedestrian_action = (pd.action if self.pedestrian_policy == "chicken" else shown_person)[live]
+        interesting = vd.interesting[live]
+        c = recorder.columns
+        c["decisions"][rows] += 1
+        c["vehicle_slow_steps"][rows] += vehicle_action == SLOW
+        c["pedestrian_slow_steps"][rows] += pedestrian_action == SLOW
+        c["games_played"][rows] += interesting
+        first_game = interesting & (c["games_played"][rows] == 1)
+        recorder.games_played += int(first_game.sum())
+        first = first_game | (c["vehicle_action"][rows] == 0)  # the first decision, then the first game
+        at = rows[first]
+        for column, values in (("vehicle_boxes", vd.vehicle_boxes), ("pedestrian_boxes", vd.pedestrian_boxes),
+                               ("vehicle_yield_prob", vd.vehicle_yield_prob), ("pedestrian_yield_prob", pd.pedestrian_yield_prob)):
+            c[column][at] = values[live][first]
+        c["vehicle_action"][at] = np.where(vehicle_action[first] == SLOW, 2, 1)
+        c["pedestrian_action"][at] = np.where(pedestrian_action[first] == SLOW, 2, 1)
+        if not recorder.records_decisions or not len(live):
+            return
+        states = decided.state[live] if decided is not None else np.full(len(live), "")
+        recorder.write_decisions({
+            "time_s": np.full(len(live), now), "interaction_id": c["interaction_id"][rows],
+            "vehicle_id": pairs["vehicle"][live], "pedestrian_id": pairs["person"][live], "crossing_id": pairs["crossing"][live],
+            "vehicle_policy": np.where(controlled[live], self.policy, "sumo-default"),
+            "pedestrian_policy": np.full(len(live), self.pedestrian_policy),
+            "vehicle_distance_m": pairs["vehicle_distance"][live].round(3), "pedestrian_distance_m": pairs["pedestrian_distance"][live].round(3),
+            "vehicle_boxes": vd.vehicle_boxes[live], "pedestrian_boxes": vd.pedestrian_boxes[live], "game_boxes": vd.game_boxes[live],
+            "interesting": interesting.astype(np.int8), "reason": vd.reason[live],
+            # each agent's own yield probability: they differ between the two games with beliefs = "own"
+            "vehicle_yield_prob": vd.vehicle_yield_prob[live].round(4), "pedestrian_yield_prob": pd.pedestrian_yield_prob[live].round(4),
+            "vehicle_action": vehicle_action, "pedestrian_action": pedestrian_action,
+            "vehicle_speed_mps": pairs["vehicle_speed"][live].round(4), "vehicle_command_mps": vehicle_command[live].round(4),
+            "pedestrian_speed_mps": pairs["person_speed"][live].round(4), "pedestrian_command_mps": pedestrian_command[live].round(4),
+            "envelope_state": np.where(controlled[live], states, ""),
+            "vehicle_u_crash": penalties["vehicle"][live].round(4), "pedestrian_u_crash": penalties["pedestrian"][live].round(4),
+        })
 
     def _attribute_contacts(self, keys: list[tuple[str, str, str]], recorded: list[bool], gaps: list[float]) -> set[int]:
         """The pair indices that hold SUMO's new contacts: of a (vehicle, person) pair met at several
@@ -528,11 +547,6 @@ def _close_quietly(sim: Any) -> None:
         sim.close()
     except Exception:
         pass
-
-
-def _texts(values: np.ndarray) -> list[str]:
-    """Numbers as CSV text with 4 decimals; empty where NaN (no game, no command)."""
-    return ["" if value != value else f"{value:.4f}" for value in values.tolist()]
 
 
 def simulate(scenario: Scenario, policy: str, pedestrian_policy: str, out_dir: Path, gui: bool = False,
