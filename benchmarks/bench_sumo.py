@@ -10,11 +10,18 @@ agent drawing its own penalty (lognormal pedestrians around 3 s, vehicles around
 per second, the real-time factor (simulated seconds per wall second) and the ratios. Targets: chicken
 at most 1.5x plain SUMO; the population run at most 1.2x the single-penalty chicken run.
 Only the stepping loop is timed (SUMO's start-up and the output writing after it are not).
+
+``--scale`` (issue 12): the 20x20 grid (``scenarios/grid20.toml``, 20,000 agents at once) through
+libsumo, plain SUMO and the chicken runner with the safety envelope, each in a process of its own:
+the real-time factor (target: faster than real time on one core) and peak memory (the process's
+maximum resident set) per 1,000 peak agents.
 """
 
 from __future__ import annotations
 
 import argparse
+import multiprocessing
+import resource
 import sys
 import tempfile
 import time
@@ -33,11 +40,12 @@ POPULATION = {"penalties.pedestrian_s": {"distribution": "lognormal", "median": 
               "penalties.vehicle_s": {"distribution": "lognormal", "median": 100.0, "sigma": 0.5}}
 
 
-def plain_sumo(scenario, conflicts, out: Path, traci: bool, observe: bool = False) -> float:
+def plain_sumo(scenario, conflicts, out: Path, traci: bool, observe: bool = False, count_agents: bool = False):
     """Wall seconds of SUMO stepping through the scenario on its own.
 
     ``observe``: also make and read the runner's subscriptions (every vehicle, the people near
     crossings) and SUMO's collision list, with no Python work on them: what observing costs SUMO.
+    ``count_agents``: return (wall, peak agents), counted once a simulated second.
     """
     out.mkdir(parents=True, exist_ok=True)
     routes = out / "routes.rou.xml"
@@ -50,9 +58,11 @@ def plain_sumo(scenario, conflicts, out: Path, traci: bool, observe: bool = Fals
         reach = scenario["lookahead_s"] * scenario["pedestrians"]["speed_mps"]
         for junction_id, (_, _, radius) in conflicts.junctions.items():
             sim.junction.subscribeContext(junction_id, tc.CMD_GET_PERSON_VARIABLE, radius + reach, PERSON_VARIABLES)
-    started = time.perf_counter()
-    for _ in range(steps):
+    started, peak, every = time.perf_counter(), 0, max(1, round(1.0 / scenario["step_length_s"]))
+    for step in range(steps):
         sim.simulationStep()
+        if count_agents and step % every == 0:
+            peak = max(peak, sim.vehicle.getIDCount() + sim.person.getIDCount())
         if observe:
             for vehicle_id in sim.simulation.getSubscriptionResults().get(tc.VAR_DEPARTED_VEHICLES_IDS, ()):
                 sim.vehicle.subscribe(vehicle_id, VEHICLE_VARIABLES)
@@ -61,7 +71,38 @@ def plain_sumo(scenario, conflicts, out: Path, traci: bool, observe: bool = Fals
             sim.simulation.getCollisions()
     wall = time.perf_counter() - started
     sim.close()
-    return wall
+    return (wall, peak) if count_agents else wall
+
+
+def _scale_child(scenario_path: Path, duration: float, kind: str, out: Path, results) -> None:
+    scenario = load_scenario(scenario_path).with_overrides(duration_s=duration)
+    if kind == "plain SUMO":
+        wall, peak = plain_sumo(scenario, build_conflict_map(resolve_net(scenario["net"])), out, traci=False, count_agents=True)
+    else:
+        summary = Run(scenario, "chicken", "chicken", out, progress=True).execute()
+        wall, peak = summary["wall_seconds"], summary["peak_agents"]
+    results.put((kind, wall, peak, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024))
+
+
+def scale(scenario_path: Path, duration: float) -> int:
+    """Plain SUMO and the chicken runner on the city-scale grid, each in a fresh process (its own peak memory)."""
+    context = multiprocessing.get_context("spawn")
+    results = context.Queue()
+    rows = []
+    with tempfile.TemporaryDirectory() as scratch:
+        for kind in ("plain SUMO", "runner, chicken + envelope"):
+            child = context.Process(target=_scale_child, args=(scenario_path, duration, kind, Path(scratch) / kind.split(",")[0], results))
+            child.start()
+            rows.append(results.get())
+            child.join()
+    print(f"{scenario_path.stem}: {duration:g} s simulated, one core each, SUMO {backend.version()}")
+    print(f"{'run':28s}  {'wall s':>7s}  {'real-time x':>11s}  {'peak agents':>11s}  {'peak MB':>8s}  {'MB / 1,000 agents':>17s}")
+    for kind, wall, peak, megabytes in rows:
+        print(f"{kind:28s}  {wall:7.1f}  {duration / wall:11.2f}  {peak:11d}  {megabytes:8.0f}  {megabytes / peak * 1000:17.1f}")
+    plain_wall, chicken_wall = rows[0][1], rows[1][1]
+    print(f"chicken / plain SUMO: {chicken_wall / plain_wall:.2f}x; chicken real-time factor {duration / chicken_wall:.2f} "
+          f"(target > 1 with >= 20,000 agents: {'met' if duration / chicken_wall > 1 and rows[1][2] >= 20_000 else 'not met'})")
+    return 0
 
 
 def main() -> int:
@@ -69,7 +110,11 @@ def main() -> int:
     parser.add_argument("--scenario", type=Path, default=ROOT / "scenarios" / "grid.toml")
     parser.add_argument("--duration", type=float, default=600.0, help="simulated seconds (default 600)")
     parser.add_argument("--no-traci", action="store_true", help="skip the TraCI runs")
+    parser.add_argument("--scale", action="store_true", help="the city-scale run instead (scenarios/grid20.toml unless --scenario)")
     args = parser.parse_args()
+    if args.scale:
+        scenario_path = args.scenario if args.scenario != parser.get_default("scenario") else ROOT / "scenarios" / "grid20.toml"
+        return scale(scenario_path, args.duration)
     scenario = load_scenario(args.scenario).with_overrides(duration_s=args.duration)
     conflicts = build_conflict_map(resolve_net(scenario["net"]))
     steps = int(round(scenario["duration_s"] / scenario["step_length_s"]))

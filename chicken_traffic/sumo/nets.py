@@ -28,6 +28,7 @@ NETS = {
     "openpodcar": "the paper's experiment: one orthogonal crossing, pod limited to 0.2 m/s",
     "crosswalk": "an urban two-way street with a mid-block zebra crossing, 50 km/h",
     "grid": "a 7x7 city grid, 100 m blocks, sidewalks and a crossing on every arm",
+    "grid20": "a 20x20 city grid built the same way (1,520 crossings): the city-scale benchmark",
     "city": "a hand-written OSM extract through netconvert: a curved two-lane street, signals, a zebra, a one-way lane",
 }
 """Every net of ``sumo_nets/`` and what it is."""
