@@ -19,7 +19,10 @@ def test_every_net_builds_from_its_sources_with_its_crossings(built):
     pod, crosswalk, grid = (nets.crossings(built[name]) for name in ("openpodcar", "crosswalk", "grid"))
     assert pod == {":C_c0": ["CE"]}  # one crossing over the pod's road
     assert crosswalk == {":C_c0": ["CE", "EC"]}  # one zebra over both directions of the street
-    assert len(grid) >= 100
+    # a crossing on every arm of an N x N grid (4 N (N - 1) arms) but one at each of the 4 corners,
+    # which netconvert gives a single crossing: the 7x7 grid and the 20x20 one built the same way
+    assert len(grid) == 4 * 7 * 6 - 4 == 164
+    assert len(nets.crossings(built["grid20"])) == 4 * 20 * 19 - 4
     root = ET.parse(built["grid"]).getroot()
     sidewalks = [lane for edge in root.iter("edge") if not edge.get("function") for lane in edge.iter("lane")
                  if lane.get("allow") == "pedestrian"]
