@@ -68,14 +68,21 @@ def test_every_crossing_sumo_walks_in_the_city_was_foreseen(city, tmp_path):
     assert missed == []
 
 
-def test_the_city_scenario_runs_with_chicken_and_with_sumo_s_own_vehicles(tmp_path):
-    """Seed 1: with lane changes for speed or courtesy allowed by the crossing, a chicken car moved
-    into the other lane of the main street by the signals, where a person was still in that lane's
-    band, and touched them; under the envelope it keeps its lane there (strategic changes only)."""
+def test_the_city_scenario_runs_with_sumo_s_own_vehicles(tmp_path):
     scenario = load_scenario(SCENARIOS / "city.toml").with_overrides(seed=1)
-    chicken = simulate(scenario, "chicken", "chicken", tmp_path / "chicken", progress=False, decisions=False)
     own = simulate(scenario, "sumo-default", "chicken", tmp_path / "own", progress=False, decisions=False)
-    for summary in (chicken, own):
-        assert summary["complete"] and summary["vehicles_completed"] > 10 and summary["pedestrians_completed"] > 30
+    assert own["complete"] and own["vehicles_completed"] > 10 and own["pedestrians_completed"] > 30
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_chicken_cars_keep_their_lane_by_people_at_a_crossing_and_touch_no_one(tmp_path, seed):
+    """Each seed had a contact at the vehicle's fault when a car changed lanes by a crossing, into the
+    lane where a person still was: seed 1 by the signals (a change for speed or courtesy while the
+    car was paired), seeds 0 and 2 at the zebra on the four-lane street, where a car setting off
+    after its person had left its lane's band moved into the next lane on the junction's internal
+    lanes (the person was no longer paired with it, so its lanes were SUMO's to change)."""
+    scenario = load_scenario(SCENARIOS / "city.toml").with_overrides(seed=seed)
+    chicken = simulate(scenario, "chicken", "chicken", tmp_path / "chicken", progress=False, decisions=False)
+    assert chicken["complete"] and chicken["vehicles_completed"] > 10 and chicken["pedestrians_completed"] > 30
     assert chicken["games_played"] > 20
     assert chicken["collisions_vehicle_at_fault"] == 0

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from chicken_traffic.sumo.conflicts import Conflict, ConflictMap
-from chicken_traffic.sumo.geometry import CrossingPath, arc_lengths, band_extent, points_at, segment_distance, zone_extent
+from chicken_traffic.sumo.geometry import CrossingPath, Polylines, arc_lengths, band_extent, points_at, segment_distance, zone_extent
 from chicken_traffic.sumo.pairing import PairFinder
 from chicken_traffic.sumo.scenario import load_scenario
 
@@ -115,3 +115,22 @@ def test_crossings_a_car_cannot_stand_between_are_one_zone(apart, merged):
     else:
         assert (before_1, after_1) == pytest.approx((W + R, W + R + L), abs=3e-3)
         assert (before_2, after_2) == pytest.approx((W + R, W + R + L), abs=3e-3)
+
+
+def test_polylines_place_points_as_points_at_does_on_each_line_alone():
+    """A second method, line by line, including arc lengths before the start and past the end (the
+    straight extensions) and lines met in any order."""
+    rng = np.random.default_rng(5)
+    lines = [np.cumsum(rng.normal(0, 4, (n, 2)), axis=0) for n in (2, 3, 7, 12)]
+    table = Polylines()
+    assert [table.index(line) for line in (lines[2], lines[0])] == [0, 1]
+    order = rng.integers(0, len(lines), 200)
+    at = np.array([rng.uniform(-20, arc_lengths(lines[k])[-1] + 20) for k in order])
+    numbers = np.array([table.index(lines[k]) for k in order])
+    assert table.index(lines[2]) == 0 and len({table.index(line) for line in lines}) == 4
+    expected = np.array([points_at(lines[k], arc_lengths(lines[k]), [a])[0][0] for k, a in zip(order, at)])
+    np.testing.assert_allclose(table.points_at(numbers, at), expected, rtol=0, atol=1e-9)
+    # a straight line: 3 m before its start and 2 m past its end, by hand
+    straight = np.array([[0.0, 0.0], [10.0, 0.0]])
+    np.testing.assert_allclose(table.points_at([table.index(straight)] * 2, [-3.0, 12.0]), [[-3.0, 0.0], [12.0, 0.0]])
+

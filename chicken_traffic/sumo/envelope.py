@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from chicken_traffic.safety import EMERGENCY, EnvelopeDecision, envelope
-from chicken_traffic.sumo.geometry import points_at
+from chicken_traffic.sumo.geometry import Polylines
 
 
 def band(pairs: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -64,21 +64,17 @@ def reachable_speed(decided: EnvelopeDecision, speed: np.ndarray, scenario: Mapp
     return np.maximum(decided.cap, speed - decel * period)
 
 
-def body_chord(pairs: Mapping[str, np.ndarray], length: float) -> tuple[np.ndarray, np.ndarray]:
+def body_chord(pairs: Mapping[str, np.ndarray], length: float, paths: Polylines) -> tuple[np.ndarray, np.ndarray]:
     """Each pair's vehicle body as SUMO checks collisions with it: the straight chord from its back (a
-    vehicle ``length`` behind its front along its path) to its front, as (angle in degrees clockwise
-    from north, chord length). Far from the crossing the heading at the front does as well."""
+    vehicle ``length`` behind its front along its path, ``pairs["path"]`` in ``paths``) to its front,
+    as (angle in degrees clockwise from north, chord length). Far from the crossing the heading at the
+    front does as well."""
     angle, chord = pairs["vehicle_angle"].astype(float), np.full(len(pairs["vehicle_angle"]), float(length))
     distance = pairs["vehicle_distance"]
     near = np.flatnonzero((distance < pairs["zone_before"] + length) & (distance > -(pairs["zone_after"] + 2 * length)))
-    front = np.asarray(pairs["vehicle_xy"], dtype=float).reshape(-1, 2)
-    by_path: dict[int, list[int]] = {}
-    for row, geometry in zip(near.tolist(), pairs["geometry"][near].tolist()):
-        by_path.setdefault(id(geometry), []).append(row)
-    for rows in by_path.values():
-        geometry = pairs["geometry"][rows[0]]
-        back, _ = points_at(geometry.path, geometry.path_stations, geometry.station - distance[rows] - length)
-        step = front[rows] - back
-        angle[rows] = np.degrees(np.arctan2(step[:, 0], step[:, 1]))
-        chord[rows] = np.hypot(step[:, 0], step[:, 1])
+    if len(near):
+        back = paths.points_at(pairs["path"][near], pairs["path_station"][near] - distance[near] - length)
+        step = np.asarray(pairs["vehicle_xy"], dtype=float).reshape(-1, 2)[near] - back
+        angle[near] = np.degrees(np.arctan2(step[:, 0], step[:, 1]))
+        chord[near] = np.hypot(step[:, 0], step[:, 1])
     return angle, chord

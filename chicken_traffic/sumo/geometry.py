@@ -34,6 +34,49 @@ def points_at(polyline: np.ndarray, stations: np.ndarray, at: np.ndarray) -> tup
     return polyline[segment] + direction * (at - stations[segment])[:, None], direction
 
 
+class Polylines:
+    """Many polylines laid end to end in one array, so that :func:`points_at` of each at many arc
+    lengths is one numpy step: a global arc length (each line's own plus the lengths of the lines
+    before it, and 1 m between) finds the segment, clipped to the line's own, and the line's own
+    arc length places the point, exactly as :func:`points_at` of that line alone."""
+
+    def __init__(self) -> None:
+        self._index: dict[int, int] = {}
+        self._lines: list[np.ndarray] = []  # kept: a line's id stays its own
+        self._own_stations: list[np.ndarray] = []
+        self._built = 0
+
+    def index(self, polyline: np.ndarray) -> int:
+        """The number of ``polyline`` ((N, 2), N >= 2) in this table, entered on first use."""
+        key = id(polyline)
+        if key not in self._index:
+            self._index[key] = len(self._lines)
+            self._lines.append(polyline)
+            self._own_stations.append(arc_lengths(polyline))
+        return self._index[key]
+
+    def _build(self) -> None:
+        counts = np.array([len(line) for line in self._lines])
+        self._points, self._stations = np.concatenate(self._lines), np.concatenate(self._own_stations)
+        self._first_segment = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        self._last_segment = self._first_segment + counts - 2
+        self._base = np.concatenate([[0.0], np.cumsum([own[-1] + 1.0 for own in self._own_stations])[:-1]])
+        self._global = self._stations + np.repeat(self._base, counts)
+        steps = np.diff(self._points, axis=0)
+        self._directions = steps / np.maximum(np.hypot(*steps.T), 1e-12)[:, None]
+        self._built = len(self._lines)
+
+    def points_at(self, lines: np.ndarray, at: np.ndarray) -> np.ndarray:
+        """Points ((K, 2)) at arc lengths ``at`` along the lines numbered ``lines``, extended straight
+        beyond their ends."""
+        if self._built != len(self._lines):
+            self._build()
+        lines, at = np.asarray(lines, dtype=np.int64), np.asarray(at, dtype=float)
+        segment = np.searchsorted(self._global, at + self._base[lines], side="right") - 1
+        segment = np.clip(segment, self._first_segment[lines], self._last_segment[lines])
+        return self._points[segment] + self._directions[segment] * (at - self._stations[segment])[:, None]
+
+
 def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Distance from points ``p`` to segments ``a``-``b`` (arrays (..., 2), broadcast)."""
     ab, ap = b - a, p - a

@@ -179,7 +179,7 @@ class Recorder:
             self.columns[name] = np.concatenate([self.columns[name], np.full(added, default, dtype=dtype)])
         self._free.extend(range(size + added - 1, size - 1, -1))
 
-    def write_decisions(self, columns: dict[str, Any]) -> None:
+    def write_decisions(self, columns: dict[str, np.ndarray]) -> None:
         """Append decision rows, one per element of the arrays of ``columns`` (every name of
         ``DECISION_COLUMNS``); NaN numbers are written empty."""
         import pyarrow as pa
@@ -188,10 +188,10 @@ class Recorder:
         arrays = []
         for name in DECISION_COLUMNS:
             values = columns[name]
-            if isinstance(values, np.ndarray) and values.dtype.kind == "f":
+            if values.dtype.kind == "f":
                 arrays.append(pa.array(values, mask=np.isnan(values)))
-            else:
-                arrays.append(pa.array(values))
+            else:  # pyarrow reads a list of str far faster than an object array
+                arrays.append(pa.array(values.tolist() if values.dtype == object else values))
         pa_csv.write_csv(pa.Table.from_arrays(arrays, names=DECISION_COLUMNS), self._decisions_file,
                          pa_csv.WriteOptions(include_header=False))
 

@@ -20,15 +20,16 @@ import traci.constants as tc
 
 from chicken_traffic.sumo.conflicts import Conflict, ConflictMap
 from chicken_traffic.sumo import geometry as geometry_module
-from chicken_traffic.sumo.geometry import CrossingPath, band_extent, zone_extent
+from chicken_traffic.sumo.geometry import CrossingPath, Polylines, band_extent, zone_extent
 from chicken_traffic.sumo.nets import SOURCES_DIR
 from chicken_traffic.sumo.scenario import Scenario
 
-PAIR_COLUMNS = ["vehicle", "person", "crossing", "geometry", "vehicle_distance", "pedestrian_distance",
+PAIR_COLUMNS = ["vehicle", "person", "crossing", "geometry", "path", "path_station", "vehicle_distance", "pedestrian_distance",
                 "vehicle_speed", "vehicle_desired", "vehicle_xy", "vehicle_angle", "person_xy", "person_speed",
                 "person_along", "person_across", "person_walk", "conflict_speed",
                 "zone_before", "zone_after", "band_low", "band_high", "reach_low"]
-"""``geometry``: the conflict's ``CrossingPath``; ``person_along``: the person's offset along the
+"""``geometry``: the conflict's ``CrossingPath``; ``path``: its path's number in
+``PairFinder.paths``, ``path_station``: the conflict point's arc length along it; ``person_along``: the person's offset along the
 vehicle's path from the conflict point (m, positive ahead); ``person_across``: its place on the
 crossing, the arc length from the conflict point in the direction it walks (negative before it);
 ``person_walk``: its speed in that direction (m/s); ``conflict_speed``: the speed limit of the vehicle's lane at the conflict point; ``zone_before``,
@@ -38,7 +39,6 @@ length); ``band_low``, ``band_high``: the
 stretch of the crossing the vehicle's body sweeps, in the person's coordinate (``geometry.band_extent``);
 ``reach_low``: where on the crossing's line, continued over the footway or corner before it, the
 body itself first reaches (at most ``band_low``)."""
-OBJECT_COLUMNS = frozenset({"vehicle", "person", "crossing", "geometry"})
 CORNER_M = 5.0
 """How far beyond a crossing's ends (over a corner's walking area) a body's reach is looked for."""
 EXTENTS_DIR = SOURCES_DIR / "build" / "extents"
@@ -89,6 +89,11 @@ class PairFinder:
         self._extents: dict[str, tuple[float, ...]] = dict(_load_extents(self._store)) if self._store else {}
         self._measured = 0
         self._zones: dict[int, tuple[float, float]] = {}
+        self.near_people: set[str] = set()
+        """Vehicles of the last :meth:`pairs` with a crossing on their way, within the lookahead or just
+        behind it, that has people near it (paired with them or not)."""
+        self.paths = Polylines()
+        """Every vehicle path met, numbered (the pairs' ``path`` column): where a body's back is."""
 
     def _store_path(self) -> Path:
         """The extents file of this net, bodies and margins, and code."""
@@ -198,7 +203,9 @@ class PairFinder:
         behind_v = sc["vehicles"]["length_m"] + 2 * sc["boxes"]["vehicle_m"]
         behind_p = 2 * sc["boxes"]["pedestrian_m"] + sc["vehicles"]["width_m"]
         road_id, position, angle_id, speed_id, next_id = tc.VAR_ROAD_ID, tc.VAR_POSITION, tc.VAR_ANGLE, tc.VAR_SPEED, tc.VAR_NEXT_EDGE
-        walkers: dict[str, list[tuple]] = {}
+        # people near each crossing, as rows of a table: (id, x, y, sin and cos of heading, on it, speed, walk direction)
+        walkers: dict[str, list[int]] = {}
+        people: list[tuple] = []
         reach = self.conflicts.reach
         # sorted: the pair order (and so the random draws) must not depend on the interface's dict order
         for person_id, r in sorted(person_results.items()):
@@ -209,37 +216,59 @@ class PairFinder:
                 cx, cy, half_length = reach[crossing]
                 if math.hypot(x - cx, y - cy) > lookahead_p + half_length:
                     continue  # too far from every conflict point on this crossing
-                walkers.setdefault(crossing, []).append((person_id, r[position], math.sin(heading), math.cos(heading),
-                                                         road == crossing, r[speed_id],
-                                                         self._direction(persons[person_id], crossing, x, y)))
-        rows: list[tuple] = []
+                walkers.setdefault(crossing, []).append(len(people))
+                people.append((person_id, x, y, math.sin(heading), math.cos(heading), road == crossing, r[speed_id],
+                               *self._direction(persons[person_id], crossing, x, y)))
+        # (vehicle, conflict) within the lookahead of a crossing with people near it, and those people
         fast = sc["vehicles"]["speed_mps"]
         lane_id, lane_position, route_index, allowed = tc.VAR_LANE_ID, tc.VAR_LANEPOSITION, tc.VAR_ROUTE_INDEX, tc.VAR_ALLOWED_SPEED
+        approaches: list[tuple] = []
+        met: list[int] = []
+        counts: list[int] = []
         for vehicle_id, r in sorted(vehicle_results.items()):
             for conflict in self.conflicts.conflicts(r[lane_id], vehicles[vehicle_id].route, r[route_index]):
-                people = walkers.get(conflict.crossing)
+                near = walkers.get(conflict.crossing)
                 distance = conflict.offset - r[lane_position]
-                if not people or not -behind_v <= distance <= lookahead_v:
+                if not near or not -behind_v <= distance <= lookahead_v:
                     continue
-                cx, cy = conflict.point
-                ux, uy = conflict.direction
-                desired = min(r[allowed], fast)
                 (ax, ay), (bx, by) = self.conflicts.ends[conflict.crossing]
-                before, after, low, high, reach_low, reach_high = self.extents(conflict)
-                for person_id, xy, sin_heading, cos_heading, on_crossing, person_speed, (wx, wy) in people:
-                    dx, dy = cx - xy[0], cy - xy[1]
-                    gap = math.hypot(dx, dy)
-                    if on_crossing and dx * sin_heading + dy * cos_heading < 0:
-                        gap = -gap  # walking away from the conflict point: past it
-                    if -behind_p <= gap <= lookahead_p:
-                        forward = (bx - ax) * wx + (by - ay) * wy > 0  # walks the crossing's way, or the other
-                        band = (low, high, min(low, reach_low)) if forward else (-high, -low, min(-high, -reach_high))
-                        rows.append((vehicle_id, person_id, conflict.crossing, conflict.geometry, distance, gap,
-                                     r[speed_id], desired, r[position], r[angle_id], xy, person_speed,
-                                     -(ux * dx + uy * dy), -(dx * wx + dy * wy),
-                                     person_speed * (sin_heading * wx + cos_heading * wy), conflict.speed_limit,
-                                     before, after, *band))
-        if not rows:
+                approaches.append((vehicle_id, conflict.crossing, conflict.geometry, self.paths.index(conflict.geometry.path),
+                                   conflict.geometry.station, distance, r[speed_id], min(r[allowed], fast),
+                                   *r[position], r[angle_id], *conflict.point, *conflict.direction, bx - ax, by - ay,
+                                   conflict.speed_limit, *self.extents(conflict)))
+                met.extend(near)
+                counts.append(len(near))
+        self.near_people = {approach[0] for approach in approaches}
+        if not approaches:
             return {}
-        columns = zip(*rows)
-        return {name: np.array(column, dtype=object if name in OBJECT_COLUMNS else float) for name, column in zip(PAIR_COLUMNS, columns)}
+        vehicle, crossing, geometry, path, *vehicle_columns = zip(*approaches)
+        (path_station, distance, vehicle_speed, desired, vx, vy, vehicle_angle, cx, cy, ux, uy, crossing_x, crossing_y, speed_limit,
+         before, after, low, high, reach_low, reach_high) = (np.repeat(np.array(column, dtype=float), counts) for column in vehicle_columns)
+        person_id, *person_columns = zip(*people)
+        at = np.array(met)
+        px, py, sin_heading, cos_heading, on_crossing, person_speed, wx, wy = (np.array(column, dtype=float)[at] for column in person_columns)
+        dx, dy = cx - px, cy - py
+        # signed: negative for a person on the crossing walking away from the conflict point (past it)
+        gap = np.where((on_crossing > 0) & (dx * sin_heading + dy * cos_heading < 0), -1.0, 1.0) * np.hypot(dx, dy)
+        kept = np.flatnonzero((-behind_p <= gap) & (gap <= lookahead_p))
+        if not len(kept):
+            return {}
+        pick = lambda values: values[kept]
+        approach = np.repeat(np.arange(len(approaches)), counts)[kept]
+        forward = pick(crossing_x * wx + crossing_y * wy) > 0  # walks the crossing's way, or the other
+        low, high, reach_low, reach_high = (pick(values) for values in (low, high, reach_low, reach_high))
+        dx, dy, wx, wy = pick(dx), pick(dy), pick(wx), pick(wy)
+        objects = lambda values: np.array(values, dtype=object)
+        return {
+            "vehicle": objects(vehicle)[approach], "person": objects(person_id)[at[kept]], "crossing": objects(crossing)[approach],
+            "geometry": objects(geometry)[approach], "path": np.array(path)[approach], "path_station": pick(path_station),
+            "vehicle_distance": pick(distance), "pedestrian_distance": pick(gap),
+            "vehicle_speed": pick(vehicle_speed), "vehicle_desired": pick(desired), "vehicle_xy": np.stack([pick(vx), pick(vy)], axis=1),
+            "vehicle_angle": pick(vehicle_angle), "person_xy": np.stack([pick(px), pick(py)], axis=1), "person_speed": pick(person_speed),
+            "person_along": -(pick(ux) * dx + pick(uy) * dy), "person_across": -(dx * wx + dy * wy),
+            "person_walk": pick(person_speed) * (pick(sin_heading) * wx + pick(cos_heading) * wy), "conflict_speed": pick(speed_limit),
+            "zone_before": pick(before), "zone_after": pick(after),
+            # the band in the person's own direction over the crossing
+            "band_low": np.where(forward, low, -high), "band_high": np.where(forward, high, -low),
+            "reach_low": np.where(forward, np.minimum(low, reach_low), np.minimum(-high, -reach_high)),
+        }

@@ -55,11 +55,12 @@ so SUMO keeps it, against people on priority crossings too."""
 
 LANE_CHANGE_MODE_SUMO = 1621
 """SUMO's default lane-change mode."""
-LANE_CHANGE_MODE_ENVELOPE = 513
-"""Strategic lane changes only (those the route needs), respecting other vehicles: no change for
-speed, courtesy or keeping right while a pedestrian conflict is ahead. The envelope judges the lane
-a vehicle is on; a car that changed lanes by the crossing met people in the other lane's band that
-it had not been judged against (the OSM city, seed 1)."""
+LANE_CHANGE_MODE_NEAR_PEOPLE = 512
+"""No lane change of the vehicle's own (only TraCI's, respecting other vehicles): under the envelope,
+for a policy vehicle while a crossing on its way, within the lookahead or just behind it, has people
+near it. The envelope judges the lane a vehicle is on; a car that changed lanes at a crossing (SUMO
+changes lanes on a junction's parallel internal lanes too) met people in the other lane's band that
+it had not been judged against (the OSM city, seeds 0, 1 and 2)."""
 
 STOP_MARGIN_M = 1.0
 """How far before the crossing's edge a yielding vehicle aims to stand."""

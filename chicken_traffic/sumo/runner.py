@@ -113,6 +113,8 @@ class Run:
         """The safety envelope caps this run's policy vehicles (chicken_traffic.safety)."""
         self._commanded: dict[str, int] = {}
         """Vehicles whose speed the policy sets (SUMO's own driving is switched off for them), and their speed mode."""
+        self._held_lanes: set[str] = set()
+        """Policy vehicles held in their lanes (no lane changes of their own) near people at a crossing."""
         self._slowed: dict[str, float] = {}
         """Chicken pedestrians walking below FAST, and at what speed."""
         self._vehicle_results: dict[str, dict[int, Any]] = {}
@@ -193,7 +195,7 @@ class Run:
         policy = self.vehicle_policy
         if not policy.commands:
             return command, None
-        controlled = np.array([self.vehicles[v].controlled for v in pairs["vehicle"]], dtype=bool)
+        controlled = pairs["vehicle_controlled"]
         game = controlled & live
         if game.any():
             command[game] = policy.rule(pairs, decision.speed_multiplier, self.scenario)[game]
@@ -219,7 +221,8 @@ class Run:
             if leader and leader[0]:  # no leader: None or ("", -1)
                 state = self._vehicle_results.get(leader[0])
                 leaders[vehicle_id] = (leader[1], state[tc.VAR_SPEED] if state else 0.0)
-        gap, speed = (np.array([leaders.get(v, (np.inf, np.inf))[k] for v in pairs["vehicle"].tolist()]) for k in (0, 1))
+        none = (np.inf, np.inf)
+        gap, speed = np.array([leaders.get(v, none) for v in pairs["vehicle"].tolist()], dtype=float).reshape(-1, 2).T
         credit = np.where(gap > needed + self.scenario["envelope"]["leader_gap_m"], self.scenario["vehicles"]["accel_mps2"], 0.0)
         return credit, (gap >= needed) | (speed >= STUCK_SPEED_MPS)
 
@@ -234,8 +237,6 @@ class Run:
         modes = self._speed_modes(pairs, per_vehicle)
         for vehicle_id, speed in per_vehicle.items():
             if self._commanded.get(vehicle_id) != modes[vehicle_id]:
-                if vehicle_id not in self._commanded and self.enveloped:
-                    sim.vehicle.setLaneChangeMode(vehicle_id, policies.LANE_CHANGE_MODE_ENVELOPE)
                 sim.vehicle.setSpeedMode(vehicle_id, modes[vehicle_id])
                 self._commanded[vehicle_id] = modes[vehicle_id]
             sim.vehicle.setSpeed(vehicle_id, speed)
@@ -244,8 +245,21 @@ class Run:
             if vehicle_id in self._vehicle_results:
                 sim.vehicle.setSpeed(vehicle_id, -1)
                 sim.vehicle.setSpeedMode(vehicle_id, policies.SPEED_MODE_SUMO)
-                if self.enveloped:
-                    sim.vehicle.setLaneChangeMode(vehicle_id, policies.LANE_CHANGE_MODE_SUMO)
+        if self.enveloped:
+            self._lane_changes(sim)
+
+    def _lane_changes(self, sim: Any) -> None:
+        """Under the envelope, a policy vehicle makes no lane change of its own while a crossing on its
+        way has people near it (``PairFinder.near_people``), whether or not they are paired with it yet:
+        a person just past its lane's band may be in the next lane's (``LANE_CHANGE_MODE_NEAR_PEOPLE``).
+        Elsewhere it changes lanes as SUMO's own vehicles do."""
+        near = {v for v in self.pair_finder.near_people if self.vehicles[v].controlled}
+        for vehicle_id in near - self._held_lanes:
+            sim.vehicle.setLaneChangeMode(vehicle_id, policies.LANE_CHANGE_MODE_NEAR_PEOPLE)
+        for vehicle_id in self._held_lanes - near:
+            if vehicle_id in self._vehicle_results:
+                sim.vehicle.setLaneChangeMode(vehicle_id, policies.LANE_CHANGE_MODE_SUMO)
+        self._held_lanes = near
 
     def _speed_modes(self, pairs: dict[str, np.ndarray], vehicles: dict[str, float]) -> dict[str, int]:
         """The speed mode of each commanded vehicle: the policy's, or under the envelope 51 where all its
@@ -293,7 +307,7 @@ class Run:
         vehicle_results = sim.vehicle.getAllSubscriptionResults()
         person_results = self._people_near_crossings(sim)
         self._vehicle_results = vehicle_results
-        pairs = self.pair_finder.pairs(vehicle_results, person_results, self.vehicles, self.persons) if vehicle_results and person_results else {}
+        pairs = self.pair_finder.pairs(vehicle_results, person_results, self.vehicles, self.persons)
         if not pairs:
             self._standing_since = {}
             self._command_vehicles(sim, {"vehicle": np.zeros(0, object), "crossing": np.zeros(0, object)}, np.zeros(0), None)
@@ -302,6 +316,8 @@ class Run:
             self._last_speeds, self._appeared = {}, set()
             self._close_missing(set(), now, recorder)
             return
+        # the policy drives this pair's vehicle (a share of a scenario's vehicles may be SUMO's own)
+        pairs["vehicle_controlled"] = np.array([self.vehicles[v].controlled for v in pairs["vehicle"].tolist()], dtype=bool)
         if self.vehicle_policy.needs_standing_time:
             pairs["vehicle_stopped_s"] = self._standing_times(pairs, now)
         dv, dp = pairs["vehicle_distance"], pairs["pedestrian_distance"]
@@ -340,7 +356,7 @@ class Run:
         """Update every pair's interaction (column-wise: each rule below is one operation over all
         pairs) and write the live pairs' decision rows."""
         sc = self.scenario
-        angle, chord = envelope.body_chord(pairs, sc["vehicles"]["length_m"])
+        angle, chord = envelope.body_chord(pairs, sc["vehicles"]["length_m"], self.pair_finder.paths)
         gap = metrics.separation(np.stack(pairs["person_xy"]), np.stack(pairs["vehicle_xy"]), angle, chord,
                                  sc["vehicles"]["width_m"], sc["pedestrians"]["width_m"] / 2)
         dv, dp = pairs["vehicle_distance"], pairs["pedestrian_distance"]
@@ -349,7 +365,7 @@ class Run:
                                  sc["vehicles"]["length_m"], sc["vehicles"]["width_m"], sc["pedestrians"]["width_m"] / 2)
         vehicle_ids, person_ids = pairs["vehicle"].tolist(), pairs["person"].tolist()
         keys = list(zip(vehicle_ids, person_ids, pairs["crossing"].tolist()))
-        controlled = np.array([self.vehicles[v].controlled for v in vehicle_ids], dtype=bool)
+        controlled = pairs["vehicle_controlled"]
         distance, clear = envelope.zone(pairs, sc)
         band_low, band_high = envelope.band(pairs)
         # a pair first met past the conflict point is an interaction while the vehicle's body is still on
