@@ -298,8 +298,9 @@ class ChickenController:
     def _own_yield_prob(self, u_crash: np.ndarray, boxes: np.ndarray) -> np.ndarray:
         """P(SLOW) at state (n, n), n = ``boxes``, of the symmetric game of each pair's own penalty:
         in a symmetric game both players yield alike on the diagonal, so one column serves both.
-        Games not met before are solved together (:func:`solve_many`) and kept."""
-        size = self._table(int(boxes.max())).size
+        Games not met before, or only on smaller states, are solved together (:func:`solve_many`) up to
+        the largest state asked for, and kept."""
+        size = max(3, int(boxes.max()) + 1)
         unique, index = np.unique(u_crash, return_inverse=True)
         missing = [u for u in unique.tolist() if u not in self._own or len(self._own[u]) < size]
         for u, table in zip(missing, solve_many(missing, size, self.config.u_time) if missing else ()):
