@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from chicken_traffic.controller import ChickenController, agent_controllers
-from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.errors import ChickenInputError, merged_settings
 from chicken_traffic.fit.filtering import filter_observations
 from chicken_traffic.fit.observations import observations_from_columns
 from chicken_traffic.penalties import draw_penalty
@@ -88,11 +88,7 @@ def default_config() -> dict[str, Any]:
 
 
 def _settings(config: Mapping[str, Any] | None) -> dict[str, Any]:
-    settings = default_config()
-    unknown = sorted(set(config or {}) - set(settings))
-    if unknown:
-        raise ChickenInputError(f"unknown experiment setting(s) {', '.join(unknown)}; allowed: {', '.join(settings)}")
-    settings.update(config or {})
+    settings = merged_settings(default_config(), config, "experiment")
     for name in ("subjects", "crossings"):
         value = settings[name]
         if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 100000:

@@ -6,7 +6,7 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.errors import ChickenInputError, merged_settings
 
 PAPER_CANDIDATES = (2.0, 3.0, 10.0, 100.0, 1e3, 1e4, 1e6)
 """The penalties (s) the paper shows in Fig. 7."""
@@ -33,11 +33,7 @@ def default_config() -> dict[str, Any]:
 
 
 def _settings(config: Mapping[str, Any] | None) -> dict[str, Any]:
-    settings = default_config()
-    unknown = sorted(set(config or {}) - set(settings))
-    if unknown:
-        raise ChickenInputError(f"unknown fit setting(s) {', '.join(unknown)}; allowed: {', '.join(settings)}")
-    settings.update(config or {})
+    settings = merged_settings(default_config(), config, "fit")
     for name in ("pedestrian_box", "vehicle_box", "pedestrian_fast_speed", "vehicle_fast_speed", "crossing_gap_s"):
         if not (isinstance(settings[name], (int, float)) and 0 < settings[name] < math.inf):
             raise ChickenInputError(f"{name} must be a number > 0, got {settings[name]!r}")
