@@ -143,8 +143,9 @@ class Recorder:
             self._decisions_file.write((",".join(DECISION_COLUMNS) + "\n").encode())
         self.records_decisions = decisions
         self._interactions_file = open_text(out_dir / output_name("interactions.csv", compressed), "w")
-        self.interactions = csv.DictWriter(self._interactions_file, INTERACTION_COLUMNS)
-        self.interactions.writeheader()
+        self.interactions = csv.writer(self._interactions_file)
+        """Rows in INTERACTION_COLUMNS order."""
+        self.interactions.writerow(INTERACTION_COLUMNS)
         self.open: dict[tuple[str, str, str], int] = {}
         """(vehicle, pedestrian, crossing) of each open interaction -> its row in :attr:`columns`."""
         self.columns = {name: np.full(0, default, dtype=dtype) for name, (dtype, default) in _TABLE_COLUMNS.items()}
@@ -195,46 +196,52 @@ class Recorder:
         pa_csv.write_csv(pa.Table.from_arrays(arrays, names=DECISION_COLUMNS), self._decisions_file,
                          pa_csv.WriteOptions(include_header=False))
 
-    def close(self, key: tuple[str, str, str], time_s: float) -> None:
-        """Finish an interaction: write its row and add it to the counts."""
-        row = self.open.pop(key)
-        c = {name: column[row].item() for name, column in self.columns.items()}
-        collision = c["collision_sumo"] or c["collision_geometric"]
-        at_fault = bool(vehicle_at_fault(collision, c["pedestrian_broke_assumption"], c["vehicle_could_stop_then"]))
+    def close(self, keys: list[tuple[str, str, str]], time_s: float) -> None:
+        """Finish interactions: write their rows and add them to the counts."""
+        if not keys:
+            return
+        rows = np.array([self.open.pop(key) for key in keys])
+        c = {name: column[rows] for name, column in self.columns.items()}
+        collision = c["collision_sumo"] | c["collision_geometric"]
+        at_fault = vehicle_at_fault(collision, c["pedestrian_broke_assumption"], c["vehicle_could_stop_then"])
         seen = c["vehicle_action"] != 0  # a decision was recorded: its first one's numbers are shown
-        shown = lambda number: number if seen else ""
-        self.interactions.writerow({
-            "interaction_id": c["interaction_id"], "vehicle_id": key[0], "pedestrian_id": key[1], "crossing_id": key[2],
-            "start_time_s": c["start_time_s"], "end_time_s": time_s, "vehicle_controlled": int(c["vehicle_controlled"]),
-            "decisions": c["decisions"], "games_played": c["games_played"],
+        shown = lambda values: np.where(seen, values, "").tolist()
+        texts = lambda values: ["" if value != value else f"{value:.4f}" for value in values.tolist()]  # NaN: empty
+        flags = lambda values: values.astype(int).tolist()
+        rounded = lambda values, digits: values.round(digits).tolist()
+        columns = {
+            "interaction_id": c["interaction_id"].tolist(), "vehicle_id": [k[0] for k in keys], "pedestrian_id": [k[1] for k in keys],
+            "crossing_id": [k[2] for k in keys], "start_time_s": c["start_time_s"].tolist(), "end_time_s": [time_s] * len(keys),
+            "vehicle_controlled": flags(c["vehicle_controlled"]), "decisions": c["decisions"].tolist(), "games_played": c["games_played"].tolist(),
             "vehicle_boxes": shown(c["vehicle_boxes"]), "pedestrian_boxes": shown(c["pedestrian_boxes"]),
-            "vehicle_yield_prob": _text(c["vehicle_yield_prob"]), "pedestrian_yield_prob": _text(c["pedestrian_yield_prob"]),
-            "vehicle_action": FIRST_ACTIONS[c["vehicle_action"]], "pedestrian_action": FIRST_ACTIONS[c["pedestrian_action"]],
-            "vehicle_slow_steps": c["vehicle_slow_steps"], "pedestrian_slow_steps": c["pedestrian_slow_steps"],
-            "vehicle_min_speed_mps": round(c["vehicle_min_speed_mps"], 4), "pedestrian_min_speed_mps": round(c["pedestrian_min_speed_mps"], 4),
-            "passed_first": PASSED_FIRST[c["passed_first"]], "min_separation_m": round(c["min_separation_m"], 3),
-            "near_miss": int(c["near_miss"]), "collision_sumo": int(c["collision_sumo"]),
-            "collision_geometric": int(c["collision_geometric"]), "collision": int(collision),
-            "envelope_brake": int(c["envelope_brake"]), "emergency_stop": int(c["emergency_stop"]),
-            "pedestrian_broke_assumption": int(c["pedestrian_broke_assumption"]), "collision_vehicle_at_fault": int(at_fault),
-            "vehicle_u_crash": round(c["vehicle_u_crash"], 4), "pedestrian_u_crash": round(c["pedestrian_u_crash"], 4),
-        })
-        self._free.append(row)
-        counts = self.finished
-        counts["interactions"] += 1
-        counts["games_played"] += int(c["games_played"] > 0)
-        counts["near_misses"] += int(c["near_miss"])
-        counts["collisions"] += int(collision)
-        counts["collisions_sumo"] += int(c["collision_sumo"])
-        counts["collisions_geometric"] += int(c["collision_geometric"])
-        counts["collisions_vehicle_at_fault"] += int(at_fault)
-        counts["collisions_pedestrian_caused"] += int(collision) - int(at_fault)
-        counts["emergency_stops"] += int(c["emergency_stop"])
-        counts["envelope_brakes"] += int(c["envelope_brake"])
+            "vehicle_yield_prob": texts(c["vehicle_yield_prob"]), "pedestrian_yield_prob": texts(c["pedestrian_yield_prob"]),
+            "vehicle_action": [FIRST_ACTIONS[a] for a in c["vehicle_action"].tolist()],
+            "pedestrian_action": [FIRST_ACTIONS[a] for a in c["pedestrian_action"].tolist()],
+            "vehicle_slow_steps": c["vehicle_slow_steps"].tolist(), "pedestrian_slow_steps": c["pedestrian_slow_steps"].tolist(),
+            "vehicle_min_speed_mps": rounded(c["vehicle_min_speed_mps"], 4), "pedestrian_min_speed_mps": rounded(c["pedestrian_min_speed_mps"], 4),
+            "passed_first": [PASSED_FIRST[p] for p in c["passed_first"].tolist()], "min_separation_m": rounded(c["min_separation_m"], 3),
+            "near_miss": flags(c["near_miss"]), "collision_sumo": flags(c["collision_sumo"]),
+            "collision_geometric": flags(c["collision_geometric"]), "collision": flags(collision),
+            "envelope_brake": flags(c["envelope_brake"]), "emergency_stop": flags(c["emergency_stop"]),
+            "pedestrian_broke_assumption": flags(c["pedestrian_broke_assumption"]), "collision_vehicle_at_fault": flags(at_fault),
+            "vehicle_u_crash": rounded(c["vehicle_u_crash"], 4), "pedestrian_u_crash": rounded(c["pedestrian_u_crash"], 4),
+        }
+        self.interactions.writerows(zip(*(columns[name] for name in INTERACTION_COLUMNS)))
+        self._free.extend(rows.tolist())
+        counts, total = self.finished, lambda values: int(np.sum(values))
+        counts["interactions"] += len(keys)
+        counts["games_played"] += total(c["games_played"] > 0)
+        counts["near_misses"] += total(c["near_miss"])
+        counts["collisions"] += total(collision)
+        counts["collisions_sumo"] += total(c["collision_sumo"])
+        counts["collisions_geometric"] += total(c["collision_geometric"])
+        counts["collisions_vehicle_at_fault"] += total(at_fault)
+        counts["collisions_pedestrian_caused"] += total(collision) - total(at_fault)
+        counts["emergency_stops"] += total(c["emergency_stop"])
+        counts["envelope_brakes"] += total(c["envelope_brake"])
 
     def close_all(self, time_s: float) -> None:
-        for key in list(self.open):
-            self.close(key, time_s)
+        self.close(list(self.open), time_s)
         for handle in (self._decisions_file, self._interactions_file):
             if handle:
                 handle.flush()

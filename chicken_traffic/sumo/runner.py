@@ -357,7 +357,7 @@ class Run:
         pairs) and write the live pairs' decision rows."""
         sc = self.scenario
         angle, chord = envelope.body_chord(pairs, sc["vehicles"]["length_m"], self.pair_finder.paths)
-        gap = metrics.separation(np.stack(pairs["person_xy"]), np.stack(pairs["vehicle_xy"]), angle, chord,
+        gap = metrics.separation(pairs["person_xy"], pairs["vehicle_xy"], angle, chord,
                                  sc["vehicles"]["width_m"], sc["pedestrians"]["width_m"] / 2)
         dv, dp = pairs["vehicle_distance"], pairs["pedestrian_distance"]
         vehicle_speed, person_speed = pairs["vehicle_speed"], pairs["person_speed"]
@@ -475,8 +475,7 @@ class Run:
         return set(closest.values())
 
     def _close_missing(self, seen: set, now: float, recorder: metrics.Recorder) -> None:
-        for key in [k for k in recorder.open if k not in seen]:
-            recorder.close(key, now)
+        recorder.close([key for key in recorder.open if key not in seen], now)
 
     # -- the loop ---------------------------------------------------------------------------
     def execute(self) -> dict[str, Any]:
