@@ -35,6 +35,8 @@ INTERACTION_COLUMNS = [
     "envelope_brake", "emergency_stop", "pedestrian_broke_assumption", "collision_vehicle_at_fault",
     "vehicle_u_crash", "pedestrian_u_crash",
 ]
+DECISION_BATCH_ROWS = 20_000
+"""Decision rows kept before they are written (an interrupted run writes them too; a killed one loses them)."""
 AGENT_COLUMNS = ["agent_id", "kind", "completed", "depart_s", "duration_s", "delay_s"]
 
 
@@ -142,6 +144,8 @@ class Recorder:
             self._decisions_file = gzip.open(decisions_path, "wb") if compressed else decisions_path.open("wb")
             self._decisions_file.write((",".join(DECISION_COLUMNS) + "\n").encode())
         self.records_decisions = decisions
+        self._pending: list = []  # pyarrow record batches not written yet
+        self._pending_rows = 0
         self._interactions_file = open_text(out_dir / output_name("interactions.csv", compressed), "w")
         self.interactions = csv.writer(self._interactions_file)
         """Rows in INTERACTION_COLUMNS order."""
@@ -182,9 +186,9 @@ class Recorder:
 
     def write_decisions(self, columns: dict[str, np.ndarray]) -> None:
         """Append decision rows, one per element of the arrays of ``columns`` (every name of
-        ``DECISION_COLUMNS``); NaN numbers are written empty."""
+        ``DECISION_COLUMNS``); NaN numbers are written empty. Rows are written in batches of about
+        :data:`DECISION_BATCH_ROWS` (writing costs mostly per call) and at :meth:`close_all`."""
         import pyarrow as pa
-        import pyarrow.csv as pa_csv
 
         arrays = []
         for name in DECISION_COLUMNS:
@@ -193,8 +197,18 @@ class Recorder:
                 arrays.append(pa.array(values, mask=np.isnan(values)))
             else:  # pyarrow reads a list of str far faster than an object array
                 arrays.append(pa.array(values.tolist() if values.dtype == object else values))
-        pa_csv.write_csv(pa.Table.from_arrays(arrays, names=DECISION_COLUMNS), self._decisions_file,
-                         pa_csv.WriteOptions(include_header=False))
+        self._pending.append(pa.RecordBatch.from_arrays(arrays, names=DECISION_COLUMNS))
+        self._pending_rows += len(arrays[0])
+        if self._pending_rows >= DECISION_BATCH_ROWS:
+            self._write_pending()
+
+    def _write_pending(self) -> None:
+        import pyarrow as pa
+        import pyarrow.csv as pa_csv
+
+        if self._pending:
+            pa_csv.write_csv(pa.Table.from_batches(self._pending), self._decisions_file, pa_csv.WriteOptions(include_header=False))
+        self._pending, self._pending_rows = [], 0
 
     def close(self, keys: list[tuple[str, str, str]], time_s: float) -> None:
         """Finish interactions: write their rows and add them to the counts."""
@@ -242,6 +256,7 @@ class Recorder:
 
     def close_all(self, time_s: float) -> None:
         self.close(list(self.open), time_s)
+        self._write_pending()
         for handle in (self._decisions_file, self._interactions_file):
             if handle:
                 handle.flush()
