@@ -8,7 +8,8 @@ Measures, on the same traffic:
 each through libsumo and through TraCI; and through libsumo a population run, chicken with every
 agent drawing its own penalty (lognormal pedestrians around 3 s, vehicles around 100 s). Prints steps
 per second, the real-time factor (simulated seconds per wall second) and the ratios. Targets: chicken
-at most 1.5x plain SUMO; the population run at most 1.2x the single-penalty chicken run.
+(with the safety envelope) at most 2.0x plain SUMO, stretch 1.5x (issue 12); the population run at
+most 1.2x the single-penalty chicken run.
 Only the stepping loop is timed (SUMO's start-up and the output writing after it are not).
 
 ``--scale`` (issue 12): the 20x20 grid (``scenarios/grid20.toml``, 20,000 agents at once) through
@@ -145,7 +146,8 @@ def main() -> int:
         ratio = wall / walls[interface, "plain SUMO"]
         print(f"{interface:9s}  {name:22s}  {wall:7.2f}  {steps / wall:8.1f}  {scenario['duration_s'] / wall:11.1f}  {ratio:7.2f}x")
     chicken = walls["libsumo", "runner, chicken"] / walls["libsumo", "plain SUMO"]
-    print(f"chicken / plain SUMO (libsumo): {chicken:.2f}x  (target <= 1.5x: {'met' if chicken <= 1.5 else 'not met'})")
+    print(f"chicken / plain SUMO (libsumo): {chicken:.2f}x  (target <= 2.0x: {'met' if chicken <= 2.0 else 'not met'}; "
+          f"stretch <= 1.5x: {'met' if chicken <= 1.5 else 'not met'})")
     population = walls["libsumo", "runner, chicken, population"] / walls["libsumo", "runner, chicken"]
     print(f"population / single penalty (libsumo): {population:.2f}x  (target <= 1.2x: {'met' if population <= 1.2 else 'not met'})")
     if not args.no_traci:
