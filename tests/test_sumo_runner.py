@@ -4,9 +4,11 @@ import csv
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.sumo.metrics import Recorder
 from chicken_traffic.sumo.runner import simulate
 from chicken_traffic.sumo.scenario import load_scenario
 
@@ -223,3 +225,24 @@ def test_the_city_grid_runs_with_random_trips(tmp_path):
     interactions = rows(tmp_path / "interactions.csv")
     assert summary["interactions"] == len(interactions) > 0
     assert len({r["crossing_id"] for r in interactions}) > 5  # games all over the city, not at one crossing
+
+
+def test_recorder_rows_are_reused_fresh_and_closed_rows_hold_what_was_recorded(tmp_path):
+    recorder = Recorder(tmp_path, decisions=False)
+    first = recorder.rows([("v1", "p1", "c"), ("v2", "p1", "c")], 1.0, np.array([True, False]))
+    recorder.columns["min_separation_m"][first] = [0.4, 2.0]
+    recorder.columns["collision_sumo"][first[0]] = True
+    recorder.close([("v1", "p1", "c")], 3.5)
+    again = recorder.rows([("v3", "p2", "c"), ("v2", "p1", "c")], 4.0, np.array([False, False]))
+    assert again[0] == first[0] and again[1] == first[1]  # the closed row is reused, the open one kept
+    assert recorder.columns["min_separation_m"][again[0]] == np.inf and not recorder.columns["collision_sumo"][again[0]]
+    assert recorder.columns["interaction_id"][again].tolist() == [2, 1]
+    recorder.close_all(5.0)
+    recorder.shutdown()
+    with open(tmp_path / "interactions.csv") as handle:
+        rows = {row["vehicle_id"]: row for row in csv.DictReader(handle)}
+    assert rows["v1"]["min_separation_m"] == "0.4" and rows["v1"]["collision"] == "1" and rows["v1"]["end_time_s"] == "3.5"
+    # no decision recorded: at fault (the person kept to the assumption), first decision's numbers blank
+    assert rows["v1"]["collision_vehicle_at_fault"] == "1" and rows["v1"]["vehicle_boxes"] == "" and rows["v1"]["vehicle_controlled"] == "1"
+    assert rows["v3"]["min_separation_m"] == "inf" and rows["v3"]["start_time_s"] == "4.0" and rows["v3"]["collision"] == "0"
+    assert recorder.finished["interactions"] == 3 and recorder.finished["collisions_vehicle_at_fault"] == 1
