@@ -59,11 +59,13 @@ def plain_sumo(scenario, conflicts, out: Path, traci: bool, observe: bool = Fals
         reach = scenario["lookahead_s"] * scenario["pedestrians"]["speed_mps"]
         for junction_id, (_, _, radius) in conflicts.junctions.items():
             sim.junction.subscribeContext(junction_id, tc.CMD_GET_PERSON_VARIABLE, radius + reach, PERSON_VARIABLES)
-    started, peak, every = time.perf_counter(), 0, max(1, round(1.0 / scenario["step_length_s"]))
+    started, peak, walking, every = time.perf_counter(), 0, 0, max(1, round(1.0 / scenario["step_length_s"]))
     for step in range(steps):
         sim.simulationStep()
-        if count_agents and step % every == 0:
-            peak = max(peak, sim.vehicle.getIDCount() + sim.person.getIDCount())
+        if count_agents:  # as the runner counts: person.getIDCount also counts people loaded but not departed
+            walking += sim.simulation.getDepartedPersonNumber() - sim.simulation.getArrivedPersonNumber()
+            if step % every == 0:
+                peak = max(peak, sim.vehicle.getIDCount() + walking)
         if observe:
             for vehicle_id in sim.simulation.getSubscriptionResults().get(tc.VAR_DEPARTED_VEHICLES_IDS, ()):
                 sim.vehicle.subscribe(vehicle_id, VEHICLE_VARIABLES)

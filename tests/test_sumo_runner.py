@@ -2,6 +2,7 @@
 
 import csv
 import json
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -222,6 +223,15 @@ def test_the_city_grid_runs_with_random_trips(tmp_path):
     scenario = load_scenario(SCENARIOS / "grid.toml").with_overrides(duration_s=90.0)
     summary = simulate(scenario, "chicken", "chicken", tmp_path, progress=False)
     assert summary["complete"] and summary["peak_agents"] > 100
+    # a second count, from SUMO's tripinfo: agents departed and not arrived at each whole second (people
+    # SUMO has loaded ahead of their departure are not in it, as they are in person.getIDCount)
+    root = ET.parse(tmp_path / "tripinfo.xml").getroot()
+    spans = [(float(t.get("depart")), float(t.get("arrival"))) for t in root.iter("tripinfo")]
+    last_walk = lambda person: (person.findall("walk") or [ET.Element("walk", arrival="-1")])[-1]  # none yet: still walking
+    spans += [(float(p.get("depart")), float(last_walk(p).get("arrival", "-1"))) for p in root.iter("personinfo")]
+    present = [sum(depart <= second and not 0 <= arrival <= second for depart, arrival in spans) for second in range(1, 91)]
+    assert summary["mean_agents"] == pytest.approx(np.mean(present), rel=0.03)
+    assert summary["peak_agents"] == pytest.approx(max(present), rel=0.03)
     interactions = rows(tmp_path / "interactions.csv")
     assert summary["interactions"] == len(interactions) > 0
     assert len({r["crossing_id"] for r in interactions}) > 5  # games all over the city, not at one crossing

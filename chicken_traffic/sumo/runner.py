@@ -106,8 +106,11 @@ class Run:
         """SUMO contacts with no tracked interaction to hold them (counted as the vehicle's fault)."""
         self.vehicle_collisions: set[tuple[str, str]] = set()
         self.departed = {"vehicles": 0, "pedestrians": 0}
+        self.walking = 0
+        """People departed and not arrived: ``person.getIDCount`` also counts those SUMO has loaded
+        (up to ``--route-steps``, 200 s, ahead) that have not departed yet."""
         self.agent_counts: list[int] = []
-        """Vehicles plus persons in the simulation, once a simulated second."""
+        """Vehicles plus walking people in the simulation, once a simulated second."""
         self.vehicle_policy = policies.VEHICLE_POLICIES[policy]
         self.enveloped = scenario["safety"] == "envelope" and self.vehicle_policy.plays_chicken
         """The safety envelope caps this run's policy vehicles (chicken_traffic.safety)."""
@@ -161,7 +164,8 @@ class Run:
         for vehicle_id in results.get(tc.VAR_ARRIVED_VEHICLES_IDS, ()):
             self.vehicles.pop(vehicle_id, None)
             self._commanded.pop(vehicle_id, None)
-        for person_id in results.get(tc.VAR_ARRIVED_PERSONS_IDS, ()):
+        arrived = results.get(tc.VAR_ARRIVED_PERSONS_IDS, ())
+        for person_id in arrived:
             self.persons.pop(person_id, None)
             self._slowed.pop(person_id, None)
         for vehicle_id in results.get(tc.VAR_DEPARTED_VEHICLES_IDS, ()):
@@ -170,6 +174,7 @@ class Run:
             self.vehicles[vehicle_id] = Vehicle(tuple(sim.vehicle.getRoute(vehicle_id)), vehicle_id in self.controlled_ids)
         appeared = results.get(tc.VAR_DEPARTED_PERSONS_IDS, ())
         self.departed["pedestrians"] += len(appeared)
+        self.walking += len(appeared) - len(arrived)
         self._appeared.update(appeared)
 
     def _people_near_crossings(self, sim: Any) -> dict[str, dict[int, Any]]:
@@ -505,7 +510,7 @@ class Run:
                 if step % every == 0:
                     self._decide(sim, step * sc["step_length_s"], recorder)
                 if step % max(1, round(1.0 / sc["step_length_s"])) == 0:  # once a simulated second
-                    agents = sim.vehicle.getIDCount() + sim.person.getIDCount()
+                    agents = sim.vehicle.getIDCount() + self.walking
                     self.agent_counts.append(agents)
                     bar.update(1)
                     bar.set_postfix(agents=agents, games=recorder.games_played, refresh=False)
