@@ -46,7 +46,7 @@ def plain_sumo(scenario, conflicts, out: Path, traci: bool, observe: bool = Fals
 
     ``observe``: also make and read the runner's subscriptions (every vehicle, the people near
     crossings) and SUMO's collision list, with no Python work on them: what observing costs SUMO.
-    ``count_agents``: return (wall, peak agents), counted once a simulated second.
+    ``count_agents``: return (wall, the agent counts once a simulated second, the wall clock at each).
     """
     out.mkdir(parents=True, exist_ok=True)
     routes = out / "routes.rou.xml"
@@ -59,13 +59,14 @@ def plain_sumo(scenario, conflicts, out: Path, traci: bool, observe: bool = Fals
         reach = scenario["lookahead_s"] * scenario["pedestrians"]["speed_mps"]
         for junction_id, (_, _, radius) in conflicts.junctions.items():
             sim.junction.subscribeContext(junction_id, tc.CMD_GET_PERSON_VARIABLE, radius + reach, PERSON_VARIABLES)
-    started, peak, walking, every = time.perf_counter(), 0, 0, max(1, round(1.0 / scenario["step_length_s"]))
-    for step in range(steps):
+    started, walking, every = time.perf_counter(), 0, max(1, round(1.0 / scenario["step_length_s"]))
+    counts = _TimedCounts()
+    for step in range(1, steps + 1):
         sim.simulationStep()
         if count_agents:  # as the runner counts: person.getIDCount also counts people loaded but not departed
             walking += sim.simulation.getDepartedPersonNumber() - sim.simulation.getArrivedPersonNumber()
             if step % every == 0:
-                peak = max(peak, sim.vehicle.getIDCount() + walking)
+                counts.append(sim.vehicle.getIDCount() + walking)
         if observe:
             for vehicle_id in sim.simulation.getSubscriptionResults().get(tc.VAR_DEPARTED_VEHICLES_IDS, ()):
                 sim.vehicle.subscribe(vehicle_id, VEHICLE_VARIABLES)
@@ -74,17 +75,42 @@ def plain_sumo(scenario, conflicts, out: Path, traci: bool, observe: bool = Fals
             sim.simulation.getCollisions()
     wall = time.perf_counter() - started
     sim.close()
-    return (wall, peak) if count_agents else wall
+    return (wall, counts, counts.walls) if count_agents else wall
+
+
+class _TimedCounts(list):
+    """Agent counts taken once a simulated second, each with the wall clock when it was taken."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.walls: list[float] = []
+
+    def append(self, count: int) -> None:
+        super().append(count)
+        self.walls.append(time.perf_counter())
+
+
+LOADED_AGENTS = 20_000
+"""The city-scale target: faster than real time while at least this many agents are in."""
+
+
+def _loaded_real_time(counts: list[int], walls: list[float]) -> tuple[int, float]:
+    """(simulated seconds with at least LOADED_AGENTS agents, their real-time factor): each second's
+    wall time is the clock between its count and the one before."""
+    loaded = [walls[i] - walls[i - 1] for i in range(1, len(counts)) if counts[i] >= LOADED_AGENTS]
+    return len(loaded), (len(loaded) / sum(loaded) if loaded else float("nan"))
 
 
 def _scale_child(scenario_path: Path, duration: float, kind: str, out: Path, results) -> None:
     scenario = load_scenario(scenario_path).with_overrides(duration_s=duration)
     if kind == "plain SUMO":
-        wall, peak = plain_sumo(scenario, build_conflict_map(resolve_net(scenario["net"])), out, traci=False, count_agents=True)
+        wall, counts, walls = plain_sumo(scenario, build_conflict_map(resolve_net(scenario["net"])), out, traci=False, count_agents=True)
     else:
-        summary = Run(scenario, "chicken", "chicken", out, progress=True).execute()
-        wall, peak = summary["wall_seconds"], summary["peak_agents"]
-    results.put((kind, wall, peak, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024))
+        run = Run(scenario, "chicken", "chicken", out, progress=True)
+        run.agent_counts = counts = _TimedCounts()
+        wall, walls = run.execute()["wall_seconds"], counts.walls
+    results.put((kind, wall, max(counts, default=0), *_loaded_real_time(counts, walls),
+                 resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024))
 
 
 def scale(scenario_path: Path, duration: float) -> int:
@@ -99,12 +125,14 @@ def scale(scenario_path: Path, duration: float) -> int:
             rows.append(results.get())
             child.join()
     print(f"{scenario_path.stem}: {duration:g} s simulated, one core each, SUMO {backend.version()}")
-    print(f"{'run':28s}  {'wall s':>7s}  {'real-time x':>11s}  {'peak agents':>11s}  {'peak MB':>8s}  {'MB / 1,000 agents':>17s}")
-    for kind, wall, peak, megabytes in rows:
-        print(f"{kind:28s}  {wall:7.1f}  {duration / wall:11.2f}  {peak:11d}  {megabytes:8.0f}  {megabytes / peak * 1000:17.1f}")
-    plain_wall, chicken_wall = rows[0][1], rows[1][1]
-    print(f"chicken / plain SUMO: {chicken_wall / plain_wall:.2f}x; chicken real-time factor {duration / chicken_wall:.2f} "
-          f"(target > 1 with >= 20,000 agents: {'met' if duration / chicken_wall > 1 and rows[1][2] >= 20_000 else 'not met'})")
+    print(f"{'run':28s}  {'wall s':>7s}  {'real-time x':>11s}  {'peak agents':>11s}  {f's >= {LOADED_AGENTS:,}':>10s}  "
+          f"{'real-time x there':>17s}  {'peak MB':>8s}  {'MB / 1,000 agents':>17s}")
+    for kind, wall, peak, loaded, loaded_factor, megabytes in rows:
+        print(f"{kind:28s}  {wall:7.1f}  {duration / wall:11.2f}  {peak:11d}  {loaded:10d}  {loaded_factor:17.2f}  "
+              f"{megabytes:8.0f}  {megabytes / peak * 1000:17.1f}")
+    plain_wall, chicken_wall, chicken_loaded = rows[0][1], rows[1][1], rows[1][4]
+    print(f"chicken / plain SUMO: {chicken_wall / plain_wall:.2f}x; chicken real-time factor with >= {LOADED_AGENTS:,} agents "
+          f"{chicken_loaded:.2f} (target > 1: {'met' if chicken_loaded > 1 else 'not met'})")
     return 0
 
 
