@@ -105,6 +105,7 @@ _TABLE_COLUMNS = {
     "vehicle_could_stop_then": (bool, False),  # when it first did, the vehicle could still stop before the zone
     "last_across": (float, math.nan), "last_walk": (float, math.nan),
     "vehicle_u_crash": (float, math.nan), "pedestrian_u_crash": (float, math.nan),  # the agents' own penalties (s)
+    "last_met_s": (float, math.nan),  # the last decision step the pair was met at (Recorder.close_unseen)
 }
 
 
@@ -154,28 +155,47 @@ class Recorder:
         """(vehicle, pedestrian, crossing) of each open interaction -> its row in :attr:`columns`."""
         self.columns = {name: np.full(0, default, dtype=dtype) for name, (dtype, default) in _TABLE_COLUMNS.items()}
         self._free: list[int] = []
+        self._keys: list[tuple[str, str, str] | None] = []
+        """Each row's key while its interaction is open."""
         self.finished = {"interactions": 0, "games_played": 0, "near_misses": 0, "collisions": 0,
                          "collisions_sumo": 0, "collisions_geometric": 0, "collisions_vehicle_at_fault": 0,
                          "collisions_pedestrian_caused": 0, "emergency_stops": 0, "envelope_brakes": 0}
         self.games_played = 0
         self._next_id = 0
 
-    def rows(self, keys: list[tuple[str, str, str]], time_s: float, vehicle_controlled: np.ndarray) -> np.ndarray:
-        """The rows of the open interactions of ``keys`` (vehicle, pedestrian, crossing), opened if new."""
-        new = [i for i, key in enumerate(keys) if key not in self.open]
-        if len(new) > len(self._free):
-            self._grow(len(new) - len(self._free))
-        if new:
-            rows = np.array([self._free.pop() for _ in new])
-            for i, row in zip(new, rows.tolist()):
+    def lookup(self, keys: list[tuple[str, str, str]]) -> np.ndarray:
+        """The row of the open interaction of each key (vehicle, pedestrian, crossing); -1 where none."""
+        get = self.open.get
+        return np.array([get(key, -1) for key in keys], dtype=np.int64)
+
+    def rows(self, keys: list[tuple[str, str, str]], time_s: float, vehicle_controlled: np.ndarray,
+             known: np.ndarray | None = None) -> np.ndarray:
+        """The rows of the open interactions of ``keys``, opened if new (``known``: their :meth:`lookup`
+        if made already), and marked as met at ``time_s`` (:meth:`close_unseen`)."""
+        rows = self.lookup(keys) if known is None else np.array(known, dtype=np.int64)
+        new = np.flatnonzero(rows < 0)
+        if len(new):
+            if len(new) > len(self._free):
+                self._grow(len(new) - len(self._free))
+            fresh = np.array([self._free.pop() for _ in range(len(new))])
+            for i, row in zip(new.tolist(), fresh.tolist()):
                 self.open[keys[i]] = row
+                self._keys[row] = keys[i]
             for name, (_, default) in _TABLE_COLUMNS.items():
-                self.columns[name][rows] = default
-            self.columns["interaction_id"][rows] = np.arange(self._next_id, self._next_id + len(new))
-            self.columns["start_time_s"][rows] = time_s
-            self.columns["vehicle_controlled"][rows] = np.asarray(vehicle_controlled, dtype=bool)[new]
+                self.columns[name][fresh] = default
+            self.columns["interaction_id"][fresh] = np.arange(self._next_id, self._next_id + len(new))
+            self.columns["start_time_s"][fresh] = time_s
+            self.columns["vehicle_controlled"][fresh] = np.asarray(vehicle_controlled, dtype=bool)[new]
             self._next_id += len(new)
-        return np.array([self.open[key] for key in keys], dtype=np.int64)
+            rows[new] = fresh
+        self.columns["last_met_s"][rows] = time_s
+        return rows
+
+    def close_unseen(self, time_s: float) -> None:
+        """Finish every open interaction that was not met at ``time_s``."""
+        open_rows = np.fromiter(self.open.values(), dtype=np.int64, count=len(self.open))
+        unseen = open_rows[self.columns["last_met_s"][open_rows] != time_s]
+        self.close([self._keys[row] for row in unseen.tolist()], time_s)
 
     def _grow(self, at_least: int) -> None:
         size = len(self.columns["interaction_id"])
@@ -183,6 +203,7 @@ class Recorder:
         for name, (dtype, default) in _TABLE_COLUMNS.items():
             self.columns[name] = np.concatenate([self.columns[name], np.full(added, default, dtype=dtype)])
         self._free.extend(range(size + added - 1, size - 1, -1))
+        self._keys.extend([None] * added)
 
     def write_decisions(self, columns: dict[str, np.ndarray]) -> None:
         """Append decision rows, one per element of the arrays of ``columns`` (every name of

@@ -319,7 +319,7 @@ class Run:
             self._pedestrian_commands(sim, {"person": np.zeros(0, object)}, np.zeros(0, bool), None)
             self._attribute_contacts([], [], [])
             self._last_speeds, self._appeared = {}, set()
-            self._close_missing(set(), now, recorder)
+            recorder.close_unseen(now)
             return
         # the policy drives this pair's vehicle (a share of a scenario's vehicles may be SUMO's own)
         pairs["vehicle_controlled"] = np.array([self.vehicles[v].controlled for v in pairs["vehicle"].tolist()], dtype=bool)
@@ -376,11 +376,12 @@ class Run:
         # a pair first met past the conflict point is an interaction while the vehicle's body is still on
         # the crossing ahead of the person (people walk into a car standing there)
         tracked = live | ((distance + clear > 0) & (pairs["person_across"] < band_high))
-        recorded = tracked | np.array([key in recorder.open for key in keys], dtype=bool)
+        known = recorder.lookup(keys)
+        recorded = tracked | (known >= 0)
         reported = np.zeros(len(keys), dtype=bool)
         reported[list(self._attribute_contacts(keys, recorded.tolist(), gap.tolist()))] = True
         kept = np.flatnonzero(recorded)
-        rows = recorder.rows([keys[i] for i in kept], now, controlled[kept])
+        rows = recorder.rows([keys[i] for i in kept.tolist()], now, controlled[kept], known[kept])
         c = recorder.columns
         take = lambda values: values[kept]
         c["vehicle_u_crash"][rows], c["pedestrian_u_crash"][rows] = take(penalties["vehicle"]), take(penalties["pedestrian"])
@@ -416,7 +417,7 @@ class Run:
         c["passed_first"][rows] = np.where(c["passed_first"][rows] == 0, passed, c["passed_first"][rows])
         self._record_decisions(pairs, kept[live[kept]], rows[live[kept]], controlled, vd, pd, vehicle_command, pedestrian_command,
                                judged if enveloped else None, penalties, now, recorder)
-        self._close_missing({keys[i] for i in kept.tolist()}, now, recorder)
+        recorder.close_unseen(now)
         self._last_speeds = dict(zip(vehicle_ids, vehicle_speed.tolist()))
         self._appeared = set()
 
@@ -478,9 +479,6 @@ class Run:
         self.untracked_contacts += len(set(self._new_contacts) - closest.keys())
         self._new_contacts = []
         return set(closest.values())
-
-    def _close_missing(self, seen: set, now: float, recorder: metrics.Recorder) -> None:
-        recorder.close([key for key in recorder.open if key not in seen], now)
 
     # -- the loop ---------------------------------------------------------------------------
     def execute(self) -> dict[str, Any]:
