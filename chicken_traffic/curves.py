@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from chicken_traffic.solver import Y, solve
+from collections.abc import Sequence
+
+from chicken_traffic.solver import Y, solve, solve_many
 
 
 def diagonal_yield_prob(u_crash: float, boxes: np.ndarray, vehicle_u_crash: float | None = None, u_time: float = 1.0) -> np.ndarray:
@@ -20,6 +22,14 @@ def diagonal_yield_prob(u_crash: float, boxes: np.ndarray, vehicle_u_crash: floa
     boxes = np.asarray(boxes, dtype=np.int64)
     penalties = (u_crash, u_crash if vehicle_u_crash is None else vehicle_u_crash)
     return solve(penalties, size=max(3, int(boxes.max()) + 1), u_time=u_time).diagonal()[0][boxes, Y]
+
+
+def diagonal_yield_probs(u_crash: Sequence[float], boxes: np.ndarray) -> np.ndarray:
+    """:func:`diagonal_yield_prob` of each of K symmetric games at once (``u_time = 1``), their games
+    solved together (:func:`chicken_traffic.solve_many`): shape (K, len(boxes))."""
+    boxes = np.asarray(boxes, dtype=np.int64)
+    tables = solve_many(u_crash, max(3, int(boxes.max()) + 1))
+    return np.array([table.diagonal()[0][boxes, Y] for table in tables]).reshape(len(tables), len(boxes))
 
 
 def reach_without_yield(yield_prob: np.ndarray) -> np.ndarray:

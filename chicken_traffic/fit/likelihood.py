@@ -9,15 +9,15 @@ from typing import Any
 
 import numpy as np
 
+from chicken_traffic.curves import diagonal_yield_probs
 from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.fit.filtering import filter_observations, fitted_state
 from chicken_traffic.fit.observations import Observations
 from chicken_traffic.fit.settings import _settings
-from chicken_traffic.solver import Y, solve_many
 
 CHI2_1DOF_95 = 3.841458820694124
 """95% quantile of chi-square with 1 degree of freedom: the interval is LL >= LL_max - 3.84 / 2."""
-_PROBABILITY_FLOOR = 1e-12
+PROBABILITY_FLOOR = 1e-12
 """Keeps log(p) finite where the model gives p = 0 (small penalties, odd boxes)."""
 GRID_BLOCK = 16
 """Penalties of the likelihood grid solved in one :func:`solve_many` call."""
@@ -50,8 +50,7 @@ def log_likelihoods(u_crash: Sequence[float], counts: BoxCounts) -> np.ndarray:
     """:func:`log_likelihood` of each penalty, their games solved together (:func:`solve_many`):
     ``sum_n slow_n log p_n(U) + (total_n - slow_n) log(1 - p_n(U))`` with ``p_n`` the yield
     probability at the diagonal state (n, n)."""
-    tables = solve_many(u_crash, int(counts.boxes.max()) + 1)
-    p = np.clip([table.diagonal()[0][counts.boxes, Y] for table in tables], _PROBABILITY_FLOOR, 1 - _PROBABILITY_FLOOR)
+    p = np.clip(diagonal_yield_probs(u_crash, counts.boxes), PROBABILITY_FLOOR, 1 - PROBABILITY_FLOOR)
     return np.sum(counts.slow * np.log(p) + (counts.total - counts.slow) * np.log1p(-p), axis=1)
 
 

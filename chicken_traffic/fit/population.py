@@ -23,19 +23,18 @@ from typing import Any
 
 import numpy as np
 
+from chicken_traffic.curves import diagonal_yield_probs
 from chicken_traffic.errors import ChickenInputError
-from chicken_traffic.solver import Y, solve_many
+from chicken_traffic.fit.likelihood import CHI2_1DOF_95, PROBABILITY_FLOOR
 
 QUADRATURE_POINTS = 241
 MEDIAN_POINTS = 561
 SIGMAS = np.concatenate([[0.0], np.geomspace(0.01, 4.0, 241)])
 """The sigma grid (natural log): 0, the single-penalty model, then log-spaced."""
-CHI2_1DOF_95 = 3.841458820694124
 BOUNDARY_LR_95 = 2.705543454095404
 """95% point of 0.5 chi2(0) + 0.5 chi2(1): a variance tested at zero."""
 MAX_STATE = 2_000
 """The largest state fitted: ``QUADRATURE_POINTS`` tables of this size are solved."""
-_FLOOR = 1e-12
 
 
 @dataclass(frozen=True)
@@ -74,8 +73,7 @@ def subject_log_likelihoods(subject: np.ndarray, boxes: np.ndarray, slow: np.nda
     fast_counts = np.zeros_like(slow_counts)
     np.add.at(slow_counts, (row, column), slow)
     np.add.at(fast_counts, (row, column), ~slow)
-    tables = solve_many(np.exp(log_u), int(states.max()) + 1)
-    p = np.clip(np.array([t.diagonal()[0][states, Y] for t in tables]), _FLOOR, 1 - _FLOOR)  # (J, states)
+    p = np.clip(diagonal_yield_probs(np.exp(log_u), states), PROBABILITY_FLOOR, 1 - PROBABILITY_FLOOR)  # (J, states)
     return subjects, slow_counts @ np.log(p).T + fast_counts @ np.log1p(-p).T
 
 
