@@ -74,7 +74,7 @@ def body_chord(pairs: Mapping[str, np.ndarray], length: float, paths: Polylines)
     near = np.flatnonzero((distance < pairs["zone_before"] + length) & (distance > -(pairs["zone_after"] + 2 * length)))
     if len(near):
         back = paths.points_at(pairs["path"][near], pairs["path_station"][near] - distance[near] - length)
-        step = np.asarray(pairs["vehicle_xy"], dtype=float).reshape(-1, 2)[near] - back
+        step = pairs["vehicle_xy"][near] - back
         angle[near] = np.degrees(np.arctan2(step[:, 0], step[:, 1]))
         chord[near] = np.hypot(step[:, 0], step[:, 1])
     return angle, chord

@@ -243,31 +243,33 @@ class PairFinder:
             return {}
         vehicle, crossing, geometry, path, *vehicle_columns = zip(*approaches)
         (path_station, distance, vehicle_speed, desired, vx, vy, vehicle_angle, cx, cy, ux, uy, crossing_x, crossing_y, speed_limit,
-         before, after, low, high, reach_low, reach_high) = (np.repeat(np.array(column, dtype=float), counts) for column in vehicle_columns)
+         before, after, low, high, reach_low, reach_high) = np.array(vehicle_columns, dtype=float)  # one value per approach
+        candidate = np.repeat(np.arange(len(approaches)), counts)  # each candidate pair's approach
         person_id, *person_columns = zip(*people)
         at = np.array(met)
         px, py, sin_heading, cos_heading, on_crossing, person_speed, wx, wy = (np.array(column, dtype=float)[at] for column in person_columns)
-        dx, dy = cx - px, cy - py
+        dx, dy = cx[candidate] - px, cy[candidate] - py
         # signed: negative for a person on the crossing walking away from the conflict point (past it)
         gap = np.where((on_crossing > 0) & (dx * sin_heading + dy * cos_heading < 0), -1.0, 1.0) * np.hypot(dx, dy)
         kept = np.flatnonzero((-behind_p <= gap) & (gap <= lookahead_p))
         if not len(kept):
             return {}
-        pick = lambda values: values[kept]
-        approach = np.repeat(np.arange(len(approaches)), counts)[kept]
-        forward = pick(crossing_x * wx + crossing_y * wy) > 0  # walks the crossing's way, or the other
-        low, high, reach_low, reach_high = (pick(values) for values in (low, high, reach_low, reach_high))
+        approach = candidate[kept]
+        pick = lambda values: values[kept]  # a candidate column's kept pairs
+        of = lambda values: values[approach]  # an approach column's kept pairs
         dx, dy, wx, wy = pick(dx), pick(dy), pick(wx), pick(wy)
+        low, high, reach_low, reach_high = of(low), of(high), of(reach_low), of(reach_high)
+        forward = of(crossing_x) * wx + of(crossing_y) * wy > 0  # walks the crossing's way, or the other
         objects = lambda values: np.array(values, dtype=object)
         return {
             "vehicle": objects(vehicle)[approach], "person": objects(person_id)[at[kept]], "crossing": objects(crossing)[approach],
-            "geometry": objects(geometry)[approach], "path": np.array(path)[approach], "path_station": pick(path_station),
-            "vehicle_distance": pick(distance), "pedestrian_distance": pick(gap),
-            "vehicle_speed": pick(vehicle_speed), "vehicle_desired": pick(desired), "vehicle_xy": np.stack([pick(vx), pick(vy)], axis=1),
-            "vehicle_angle": pick(vehicle_angle), "person_xy": np.stack([pick(px), pick(py)], axis=1), "person_speed": pick(person_speed),
-            "person_along": -(pick(ux) * dx + pick(uy) * dy), "person_across": -(dx * wx + dy * wy),
-            "person_walk": pick(person_speed) * (pick(sin_heading) * wx + pick(cos_heading) * wy), "conflict_speed": pick(speed_limit),
-            "zone_before": pick(before), "zone_after": pick(after),
+            "geometry": objects(geometry)[approach], "path": np.array(path)[approach], "path_station": of(path_station),
+            "vehicle_distance": of(distance), "pedestrian_distance": pick(gap),
+            "vehicle_speed": of(vehicle_speed), "vehicle_desired": of(desired), "vehicle_xy": np.stack([of(vx), of(vy)], axis=1),
+            "vehicle_angle": of(vehicle_angle), "person_xy": np.stack([pick(px), pick(py)], axis=1), "person_speed": pick(person_speed),
+            "person_along": -(of(ux) * dx + of(uy) * dy), "person_across": -(dx * wx + dy * wy),
+            "person_walk": pick(person_speed) * (pick(sin_heading) * wx + pick(cos_heading) * wy), "conflict_speed": of(speed_limit),
+            "zone_before": of(before), "zone_after": of(after),
             # the band in the person's own direction over the crossing
             "band_low": np.where(forward, low, -high), "band_high": np.where(forward, high, -low),
             "reach_low": np.where(forward, np.minimum(low, reach_low), np.minimum(-high, -reach_high)),
