@@ -3,6 +3,7 @@
 Measures, on the same traffic:
 - plain SUMO: the same sumo command and route file, nothing but ``simulationStep`` (the floor);
 - SUMO + subscriptions: the floor plus reading what the runner reads, with no Python work on it;
+  and the same with vehicles observed by context subscriptions around junctions instead (libsumo);
 - the runner with ``sumo-default`` vehicles (observation, pairing and recording, no commands);
 - the runner with ``chicken`` vehicles and pedestrians (batch decisions and speed commands);
 each through libsumo and through TraCI; and through libsumo a population run, chicken with every
@@ -41,11 +42,15 @@ POPULATION = {"penalties.pedestrian_s": {"distribution": "lognormal", "median": 
               "penalties.vehicle_s": {"distribution": "lognormal", "median": 100.0, "sigma": 0.5}}
 
 
-def plain_sumo(scenario, conflicts, out: Path, traci: bool, observe: bool = False, count_agents: bool = False):
+def plain_sumo(scenario, conflicts, out: Path, traci: bool, observe: bool = False, count_agents: bool = False,
+               vehicle_contexts: bool = False):
     """Wall seconds of SUMO stepping through the scenario on its own.
 
     ``observe``: also make and read the runner's subscriptions (every vehicle, the people near
     crossings) and SUMO's collision list, with no Python work on them: what observing costs SUMO.
+    ``vehicle_contexts``: with ``observe``, vehicles as people are, by context subscriptions around the
+    junctions with crossings (radius the junction's plus the vehicles' lookahead), instead of one
+    subscription per vehicle: the bulk path the city-scale issue asks to measure.
     ``count_agents``: return (wall, the agent counts once a simulated second, the wall clock at each).
     """
     out.mkdir(parents=True, exist_ok=True)
@@ -57,8 +62,11 @@ def plain_sumo(scenario, conflicts, out: Path, traci: bool, observe: bool = Fals
     if observe:
         sim.simulation.subscribe([tc.VAR_DEPARTED_VEHICLES_IDS])
         reach = scenario["lookahead_s"] * scenario["pedestrians"]["speed_mps"]
+        vehicle_reach = scenario["lookahead_s"] * scenario["vehicles"]["speed_mps"]
         for junction_id, (_, _, radius) in conflicts.junctions.items():
             sim.junction.subscribeContext(junction_id, tc.CMD_GET_PERSON_VARIABLE, radius + reach, PERSON_VARIABLES)
+            if vehicle_contexts:
+                sim.junction.subscribeContext(junction_id, tc.CMD_GET_VEHICLE_VARIABLE, radius + vehicle_reach, VEHICLE_VARIABLES)
     started, walking, every = time.perf_counter(), 0, max(1, round(1.0 / scenario["step_length_s"]))
     counts = _TimedCounts()
     for step in range(1, steps + 1):
@@ -67,15 +75,39 @@ def plain_sumo(scenario, conflicts, out: Path, traci: bool, observe: bool = Fals
             walking += sim.simulation.getDepartedPersonNumber() - sim.simulation.getArrivedPersonNumber()
             if step % every == 0:
                 counts.append(sim.vehicle.getIDCount() + walking)
-        if observe:
+        if observe and not vehicle_contexts:
             for vehicle_id in sim.simulation.getSubscriptionResults().get(tc.VAR_DEPARTED_VEHICLES_IDS, ()):
                 sim.vehicle.subscribe(vehicle_id, VEHICLE_VARIABLES)
             sim.vehicle.getAllSubscriptionResults()
+        if observe:
             sim.junction.getAllContextSubscriptionResults()
             sim.simulation.getCollisions()
     wall = time.perf_counter() - started
     sim.close()
     return (wall, counts, counts.walls) if count_agents else wall
+
+
+class _TimedSimulation:
+    """A SUMO connection (libsumo or TraCI) whose ``simulationStep`` calls are timed; the rest passes through."""
+
+    def __init__(self, sim) -> None:
+        self._sim, self.step_seconds = sim, 0.0
+
+    def simulationStep(self, *args) -> None:
+        started = time.perf_counter()
+        self._sim.simulationStep(*args)
+        self.step_seconds += time.perf_counter() - started
+
+    def __getattr__(self, name: str):
+        return getattr(self._sim, name)
+
+
+def _timing_steps(run: Run) -> list[_TimedSimulation]:
+    """Make ``run`` step SUMO through a :class:`_TimedSimulation`, returned (in a list) once it starts:
+    how much of the runner's time is SUMO's own step."""
+    started, start = [], run._start
+    run._start = lambda: started.append(_TimedSimulation(start())) or started[0]
+    return started
 
 
 class _TimedCounts(list):
@@ -108,7 +140,9 @@ def _scale_child(scenario_path: Path, duration: float, kind: str, out: Path, res
     else:
         run = Run(scenario, "chicken", "chicken", out, progress=True)
         run.agent_counts = counts = _TimedCounts()
+        sim = _timing_steps(run)
         wall, walls = run.execute()["wall_seconds"], counts.walls
+        print(f"SUMO's simulationStep inside the chicken run: {sim[0].step_seconds:.1f} s of {wall:.1f}", file=sys.stderr)
     results.put((kind, wall, max(counts, default=0), *_loaded_real_time(counts, walls),
                  resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024))
 
@@ -151,6 +185,8 @@ def main() -> int:
     steps = int(round(scenario["duration_s"] / scenario["step_length_s"]))
     interfaces = ["libsumo"] if args.no_traci else ["libsumo", "traci"]
     walls: dict[tuple[str, str], float] = {}
+    steps_inside: dict[tuple[str, str], float] = {}
+    """SUMO's own simulationStep time inside each runner run."""
     agents = None
     with tempfile.TemporaryDirectory() as scratch:
         for interface in interfaces:
@@ -158,6 +194,9 @@ def main() -> int:
             walls[interface, "plain SUMO"] = plain_sumo(scenario, conflicts, Path(scratch) / f"plain-{interface}", traci)
             walls[interface, "SUMO + subscriptions"] = plain_sumo(scenario, conflicts, Path(scratch) / f"observed-{interface}",
                                                                   traci, observe=True)
+            if not traci:
+                walls[interface, "SUMO + vehicle contexts"] = plain_sumo(scenario, conflicts, Path(scratch) / "contexts", traci,
+                                                                         observe=True, vehicle_contexts=True)
             runs = [("sumo-default", scenario), ("chicken", scenario)]
             if not traci:
                 runs.append(("chicken, population", scenario.with_overrides(**POPULATION)))
@@ -165,16 +204,21 @@ def main() -> int:
                 policy = name.split(",")[0]
                 run = Run(setup, policy, "chicken", Path(scratch) / f"{policy}-{interface}-{len(walls)}", progress=False,
                           conflicts=conflicts, traci=traci)
+                sim = _timing_steps(run)
                 summary = run.execute()
                 walls[interface, f"runner, {name}"] = summary["wall_seconds"]
+                steps_inside[interface, name] = sim[0].step_seconds
                 agents = agents or summary
             print(f"{interface}: done", file=sys.stderr)
     print(f"{scenario.name}: {steps} steps of {scenario['step_length_s']:g} s, seed {scenario['seed']}, "
           f"agents mean {agents['mean_agents']:.0f}, peak {agents['peak_agents']}, SUMO {backend.version()}")
-    print(f"{'interface':9s}  {'run':22s}  {'wall s':>7s}  {'steps/s':>8s}  {'real-time x':>11s}  {'vs plain':>8s}")
+    print(f"{'interface':9s}  {'run':24s}  {'wall s':>7s}  {'steps/s':>8s}  {'real-time x':>11s}  {'vs plain':>8s}")
     for (interface, name), wall in walls.items():
         ratio = wall / walls[interface, "plain SUMO"]
-        print(f"{interface:9s}  {name:22s}  {wall:7.2f}  {steps / wall:8.1f}  {scenario['duration_s'] / wall:11.1f}  {ratio:7.2f}x")
+        print(f"{interface:9s}  {name:24s}  {wall:7.2f}  {steps / wall:8.1f}  {scenario['duration_s'] / wall:11.1f}  {ratio:7.2f}x")
+    inside = steps_inside["libsumo", "chicken"]
+    print(f"SUMO's simulationStep inside the chicken run (libsumo): {inside:.2f} s of {walls['libsumo', 'runner, chicken']:.2f}, "
+          f"{inside / walls['libsumo', 'plain SUMO']:.2f}x plain SUMO's whole run")
     chicken = walls["libsumo", "runner, chicken"] / walls["libsumo", "plain SUMO"]
     print(f"chicken / plain SUMO (libsumo): {chicken:.2f}x  (target <= 2.0x: {'met' if chicken <= 2.0 else 'not met'}; "
           f"stretch <= 1.5x: {'met' if chicken <= 1.5 else 'not met'})")
