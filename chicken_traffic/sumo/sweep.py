@@ -328,6 +328,9 @@ def execute(task: RunTask) -> dict[str, Any]:
         # a study's runs are many: their outputs go gzipped (interactions.csv.gz, tripinfo.xml.gz, ...)
         summary = simulate(task.scenario, spec["policy"], spec["pedestrian_policy"], task.out_dir, progress=False,
                            decisions=task.decisions, compressed=True)
+        # the run is over: an interrupt from here on stops the sweep, not this run's bookkeeping (a
+        # run that finished as the sweep was stopped was recorded incomplete, its summary.json written)
+        _worker["running"] = False
         if summary["complete"]:
             write_summary(summary_path, {**summary, "run": task.record})
             (task.out_dir / FAILURE_FILE).unlink(missing_ok=True)
