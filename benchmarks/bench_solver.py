@@ -9,11 +9,13 @@ Run: ``make bench`` or ``.venv/bin/python benchmarks/bench_solver.py``.
 
 from __future__ import annotations
 
+import sys
 import time
 
 import numpy as np
 
 from chicken_traffic import ChickenController, solve_many, solve_table
+from chicken_traffic.cli import report_missing_extras
 from chicken_traffic.reference import reference_solve
 
 
@@ -68,4 +70,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    # the nashpy baseline comes with the [dev] extra: without it one line says so
+    sys.exit(report_missing_extras("bench_solver.py", main))

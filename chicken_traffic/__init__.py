@@ -24,7 +24,19 @@ __all__ = [
     "solve_many",
     "solve_table",
 ]
-__version__ = "0.1.0"
+
+
+def __getattr__(name: str) -> str:
+    """``__version__``: the installed distribution's, read from its metadata on first use (importing
+    importlib.metadata on every ``import chicken_traffic`` would add to the import time)."""
+    if name != "__version__":
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("chicken-traffic")
+    except PackageNotFoundError:  # a source tree on sys.path, never installed
+        return "unknown (not installed)"
 
 # gymnasium.make("chicken_traffic/Crosswalk-v0") after this import; a no-op without gymnasium
 register_gymnasium_envs()

@@ -32,6 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
+from chicken_traffic.cli import report_missing_extras
+
 POLICIES = ("chicken", "always-yield", "never-yield")
 SAFETY_MODES = ("envelope", "none")
 GIF_FRAME_STEP = 3
@@ -230,4 +232,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(report_missing_extras("highway_rollout.py", main))  # without the [highway] extra: one line naming it

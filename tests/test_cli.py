@@ -1,5 +1,6 @@
 import csv
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -112,3 +113,98 @@ def test_help_texts_print_a_plain_percent_sign(capsys):
         with pytest.raises(SystemExit):
             main([command, "--help"])
         assert "95% interval" in capsys.readouterr().out
+
+
+# --version, and a missing optional dependency named with the extra that installs it
+
+ROOT = Path(__file__).resolve().parents[1]
+
+BLOCKING_RUNNER = """
+import runpy, sys
+
+class Missing:
+    '''Finds nothing under {blocked!r}: imports of it fail as they do when it is not installed.'''
+    def find_spec(self, name, path=None, target=None):
+        if name == {blocked!r} or name.startswith({blocked!r} + "."):
+            raise ModuleNotFoundError(f"No module named {{name!r}}", name=name)
+
+sys.meta_path.insert(0, Missing())
+sys.argv = [{target!r}, *{args!r}]
+runpy.{run}({target!r}, run_name="__main__")
+"""
+
+
+def run_without(blocked: str, target: str, *args: str, run: str = "run_module") -> subprocess.CompletedProcess:
+    """``target`` (a module run as ``python -m``, or a script with ``run="run_path"``) in a fresh interpreter
+    where ``blocked`` cannot be imported."""
+    code = BLOCKING_RUNNER.format(blocked=blocked, target=target, args=list(args), run=run)
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120)
+
+
+def pyproject() -> dict:
+    import tomllib
+
+    return tomllib.loads((ROOT / "pyproject.toml").read_text())
+
+
+def test_version_is_the_one_in_pyproject():
+    script = Path(sys.executable).with_name("chicken-traffic")
+    run = subprocess.run([str(script), "--version"], capture_output=True, text=True)
+    assert run.returncode == 0
+    assert run.stdout == f"chicken-traffic {pyproject()['project']['version']}\n"
+
+
+@pytest.mark.parametrize(
+    "blocked, argv, extra",
+    [
+        ("matplotlib", ["curve", "--out", "{tmp}"], "plot"),
+        ("libsumo", ["simulate", "scenarios/crosswalk.toml", "--duration", "5", "--quiet", "--out", "{tmp}"], "sumo"),
+    ],
+)
+def test_a_missing_extra_is_one_line_naming_it(tmp_path, blocked, argv, extra):
+    run = run_without(blocked, "chicken_traffic.cli", *(arg.format(tmp=tmp_path) for arg in argv))
+    assert run.returncode == 2
+    assert run.stderr == (f"chicken-traffic {argv[0]}: error: {blocked} is not installed; "
+                          f"install it with pip install 'chicken-traffic[{extra}]'\n")
+
+
+@pytest.mark.parametrize(
+    "blocked, script, args, extra",
+    [
+        ("gymnasium", "examples/highway_rollout.py", ["--episodes", "1", "--out", "{tmp}"], "highway"),
+        ("nashpy", "benchmarks/bench_solver.py", [], "dev"),
+    ],
+)
+def test_scripts_name_the_extra_they_miss(tmp_path, blocked, script, args, extra):
+    run = run_without(blocked, script, *(arg.format(tmp=tmp_path) for arg in args), run="run_path")
+    assert run.returncode == 2
+    assert run.stderr == (f"{Path(script).name}: error: {blocked} is not installed; "
+                          f"install it with pip install 'chicken-traffic[{extra}]'\n")
+
+
+def test_a_missing_module_of_the_package_itself_is_not_passed_off_as_an_extra(tmp_path):
+    run = run_without("chicken_traffic.plotting", "chicken_traffic.cli", "curve", "--out", str(tmp_path))
+    assert run.returncode == 1
+    assert "Traceback" in run.stderr and "ModuleNotFoundError" in run.stderr and "pip install" not in run.stderr
+
+
+def test_each_optional_module_comes_with_the_extra_named_for_it():
+    from importlib.metadata import packages_distributions, requires
+
+    from chicken_traffic.cli import OPTIONAL_MODULES
+
+    def name(requirement: str) -> str:
+        return re.split(r"[\s\[<>=!~;(]", requirement, maxsplit=1)[0].lower().replace("_", "-")
+
+    extras = {extra: {name(r) for r in listed} for extra, listed in pyproject()["project"]["optional-dependencies"].items()
+              if extra != "all"}
+    listed_anywhere = set().union(*extras.values())
+    providers = packages_distributions()
+    for module, extra in OPTIONAL_MODULES.items():
+        distributions = {name(d) for d in providers[module]}  # the [all,dev] test environment has every extra
+        if distributions & listed_anywhere:  # named in pyproject: its extra is the one (or one of those) naming it
+            assert distributions & extras[extra], (module, extra)
+        else:  # a dependency of what the extra names (Pillow of matplotlib, distributed of dask[distributed])
+            pulled_in = {name(r) for listed in extras[extra] for r in requires(listed) or ()}
+            assert distributions & pulled_in, (module, extra)
+    assert "numpy" not in OPTIONAL_MODULES  # the core's one dependency is never optional
