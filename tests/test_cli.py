@@ -208,3 +208,8 @@ def test_each_optional_module_comes_with_the_extra_named_for_it():
             pulled_in = {name(r) for listed in extras[extra] for r in requires(listed) or ()}
             assert distributions & pulled_in, (module, extra)
     assert "numpy" not in OPTIONAL_MODULES  # the core's one dependency is never optional
+
+
+def test_solve_out_creates_its_directory(capsys, tmp_path):
+    code, _, _ = run_cli(capsys, "solve", "--u-crash", "3", "--size", "5", "--out", str(tmp_path / "results" / "t.npz"))
+    assert code == 0 and Solution.load(tmp_path / "results" / "t.npz").yield_prob[2, 2, 0] == pytest.approx(5 / 11)

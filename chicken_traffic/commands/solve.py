@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 from chicken_traffic.solver import X, Y, solve
 
@@ -23,6 +24,7 @@ def run(args: argparse.Namespace) -> int:
     u_crash = args.u_crash[0] if len(args.u_crash) == 1 else tuple(args.u_crash)
     solution = solve(u_crash, size=args.size, u_time=args.u_time)
     if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)  # as every other --out: results/... on a fresh clone
         solution.save(args.out)
     probs, values = solution.diagonal()
     rows = [
