@@ -48,7 +48,10 @@ def test_defaults_fill_what_a_file_leaves_out(tmp_path):
     ("[vehicles]\nroutes = ['WC']\n", "'vehicles.routes' must be a list of [from_edge, to_edge] pairs"),
     ("[penalties]\nvehicle_s = 0\n", "'penalties.vehicle_s' must be a number in (0"),
     ("decision_period_s = 0.75\n", "whole multiple"),
-    ("seed = 1.5\n", "'seed' must be a non-negative integer"),
+    ("seed = 1.5\n", "'seed' must be an integer in [0, 2147483647] (SUMO's seed range)"),
+    ("seed = 2147483648\n", "'seed' must be an integer in [0, 2147483647]"),
+    ("duration_s = 0.1\n", "'duration_s' must be a whole number of steps of step_length_s = 0.5 s (at least one), got 0.1"),
+    ("duration_s = 60.25\n", "'duration_s' must be a whole number of steps of step_length_s = 0.5 s"),
     ("vehicles = 3\n", "'vehicles' must be a table"),
     ("pass_time_s = 'soon'\n", "pass_time_s (or one of boxes, bodies)"),
     ("duration_s = = 3\n", "not valid TOML"),
@@ -57,6 +60,14 @@ def test_bad_values_name_the_key_and_what_is_allowed(tmp_path, text, message):
     with pytest.raises(ChickenInputError, match=None) as error:
         load_scenario(write(tmp_path, 'net = "crosswalk"\n' + text if not text.startswith("duration_s = =") else text))
     assert message in str(error.value)
+
+
+@pytest.mark.parametrize("changes", [{"duration_s": 0.5}, {"seed": 2147483647}, {"seed": 0},
+                                     {"step_length_s": 0.1, "decision_period_s": 0.1, "duration_s": 0.3}])
+def test_the_edges_of_the_allowed_durations_and_seeds_load(changes):
+    # one step; SUMO's largest seed; 0.3 s of 0.1 s steps, which floats make 2.9999999999999996
+    crosswalk = load_scenario(Path(__file__).resolve().parents[1] / "scenarios" / "crosswalk.toml")
+    assert {key: crosswalk.with_overrides(**changes)[key] for key in changes} == changes
 
 
 def test_missing_scenario_file(tmp_path):

@@ -25,6 +25,8 @@ DEMAND_KINDS = ("routes", "random")
 ARRIVALS = ("poisson", "regular")
 PASS_TIMES = ("boxes", "bodies")
 SAFETY_MODES = ("envelope", "none")
+MAX_SEED = 2**31 - 1
+"""SUMO's ``--seed`` is a C ``int``: a larger seed stops SUMO before it starts."""
 
 
 def default_config() -> dict[str, Any]:
@@ -230,11 +232,15 @@ def validate(config: dict[str, Any]) -> dict[str, Any]:
         raise ChickenInputError(f"scenario key 'net' must be a net name or a .net.xml path, got {c['net']!r}")
     c["duration_s"] = _number("duration_s", c["duration_s"], 0.0, 86400.0, low_open=True)
     c["step_length_s"] = _number("step_length_s", c["step_length_s"], 0.001, 10.0)
+    steps = c["duration_s"] / c["step_length_s"]
+    if steps < 1 - 1e-9 or abs(steps - round(steps)) > 1e-9 * max(1.0, steps):  # SUMO would run a different time
+        raise ChickenInputError(f"scenario key 'duration_s' must be a whole number of steps of step_length_s = "
+                                f"{c['step_length_s']:g} s (at least one), got {c['duration_s']:g}")
     c["decision_period_s"] = _number("decision_period_s", c["decision_period_s"], c["step_length_s"], 60.0)
     if abs(round(c["decision_period_s"] / c["step_length_s"]) * c["step_length_s"] - c["decision_period_s"]) > 1e-9:
         raise ChickenInputError("scenario key 'decision_period_s' must be a whole multiple of 'step_length_s'")
-    if isinstance(c["seed"], bool) or not isinstance(c["seed"], int) or c["seed"] < 0:
-        raise ChickenInputError(f"scenario key 'seed' must be a non-negative integer, got {c['seed']!r}")
+    if isinstance(c["seed"], bool) or not isinstance(c["seed"], int) or not 0 <= c["seed"] <= MAX_SEED:
+        raise ChickenInputError(f"scenario key 'seed' must be an integer in [0, {MAX_SEED}] (SUMO's seed range), got {c['seed']!r}")
     _choice("policy", c["policy"], VEHICLE_POLICIES)
     c["chicken_share"] = _number("chicken_share", c["chicken_share"], 0.0, 1.0)
     c["lookahead_s"] = _number("lookahead_s", c["lookahead_s"], 0.0, 600.0, low_open=True)
