@@ -6,9 +6,13 @@ import signal
 import subprocess
 import sys
 import time
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import pytest
+
 from chicken_traffic.cli import main
+from interrupt import interrupt_when_stderr_shows
 
 ROOT = Path(__file__).resolve().parents[1]
 CLI = [sys.executable, "-m", "chicken_traffic.cli"]
@@ -69,20 +73,24 @@ def test_compare_prints_a_table_and_writes_plots(tmp_path, capsys):
         assert list(csv.DictReader(handle)) == table
 
 
-def test_ctrl_c_keeps_what_was_collected(tmp_path):
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_ctrl_c_or_sigterm_keeps_what_was_collected(tmp_path, signum):
+    """SIGTERM (a cluster scheduler's) is Ctrl-C: SUMO is closed (its outputs whole XML), the summary says incomplete."""
     process = subprocess.Popen([*CLI, "simulate", str(ROOT / "scenarios/crosswalk.toml"), "--duration", "80000",
                                 "--out", str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     decisions = tmp_path / "decisions.csv"
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and not (decisions.exists() and decisions.stat().st_size > 20_000):
         time.sleep(0.2)
-    process.send_signal(signal.SIGINT)
+    process.send_signal(signum)
     out, err = process.communicate(timeout=60)
     assert process.returncode == 130 and "Traceback" not in err
     assert "sim s" in err  # the progress bar
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["complete"] is False and 0 < summary["sim_seconds"] < 80000
     assert "INCOMPLETE" in out
+    trips = ET.parse(tmp_path / "tripinfo.xml").getroot()  # closed by SUMO: parses
+    assert len(list(trips.iter("tripinfo"))) >= summary["vehicles_completed"] > 0
     with open(decisions) as handle:
         assert len(list(csv.DictReader(handle))) > 100
     with open(tmp_path / "interactions.csv") as handle:
@@ -92,9 +100,44 @@ def test_ctrl_c_keeps_what_was_collected(tmp_path):
 def test_simulate_without_decisions_writes_everything_else(tmp_path):
     args = ["simulate", str(ROOT / "scenarios/crosswalk.toml"), "--policy", "chicken", "--duration", "60", "--quiet"]
     assert main([*args, "--out", str(tmp_path / "with")]) == 0
-    assert main([*args, "--out", str(tmp_path / "with"), "--no-decisions"]) == 0  # again, into the same directory
+    assert main([*args, "--out", str(tmp_path / "with"), "--no-decisions", "--overwrite"]) == 0  # again, into the same directory
     assert main([*args, "--out", str(tmp_path / "full")]) == 0
     assert not (tmp_path / "with" / "decisions.csv").exists()  # the first run's rows are not left behind
     same = lambda name: (tmp_path / "with" / name).read_text() == (tmp_path / "full" / name).read_text()
     assert same("interactions.csv") and same("agents.csv")  # not recording changes nothing else
     assert len((tmp_path / "full" / "decisions.csv").read_text().splitlines()) > 10
+
+
+def test_ctrl_c_while_the_run_is_set_up_writes_an_incomplete_summary(tmp_path):
+    """A Ctrl-C while the routes are written (a big demand: 2 x 100,000 people) stops before SUMO steps once."""
+    scenario = tmp_path / "busy.toml"
+    scenario.write_text((ROOT / "scenarios/crosswalk.toml").read_text().replace("per_hour = 200 ", "per_hour = 100000 "))
+    command = [*CLI, "simulate", str(scenario), "--duration", "3600", "--out", str(tmp_path / "out")]
+    returncode, err = interrupt_when_stderr_shows(command, b"sim s", settle_s=0.3)  # the bar shows before the set-up
+    assert returncode == 130 and b"Traceback" not in err, err.decode()
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["complete"] is False and summary["sim_seconds"] == 0.0 and summary["vehicles_departed"] == 0
+
+
+@pytest.mark.parametrize("flags, message", [
+    (["--duration", "0.1"], "'duration_s' must be a whole number of steps of step_length_s = 0.5 s (at least one), got 0.1"),
+    (["--duration", "60.2"], "'duration_s' must be a whole number of steps of step_length_s = 0.5 s (at least one), got 60.2"),
+    (["--seed", "2147483648"], "'seed' must be an integer in [0, 2147483647] (SUMO's seed range), got 2147483648"),
+    (["--seed", "-1"], "'seed' must be an integer in [0, 2147483647] (SUMO's seed range), got -1"),
+])
+def test_simulate_refuses_what_sumo_would_not_run_as_asked(tmp_path, capsys, flags, message):
+    assert main(["simulate", str(ROOT / "scenarios/crosswalk.toml"), *flags, "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    error = capsys.readouterr().err
+    assert error.count("\n") == 1 and message in error and not (tmp_path / "o").exists()
+
+
+def test_simulate_refuses_to_overwrite_an_earlier_run(tmp_path, capsys):
+    (tmp_path / "summary.json").write_text("{}")
+    args = ["simulate", str(ROOT / "scenarios/crosswalk.toml"), "--duration", "1", "--out", str(tmp_path), "--quiet"]
+    assert main(args) == 2
+    error = capsys.readouterr().err
+    assert error == f"chicken-traffic simulate: error: --out {tmp_path} holds files already (an earlier run?); give --overwrite " \
+                    "to replace them, or another --out\n"
+    assert (tmp_path / "summary.json").read_text() == "{}"  # untouched
+    assert main([*args, "--overwrite"]) == 0
+    assert json.loads((tmp_path / "summary.json").read_text())["sim_seconds"] == 1.0

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
+from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.sumo.scenario import PEDESTRIAN_POLICIES, VEHICLE_POLICIES
 
 EXIT_INTERRUPTED = 130
+"""Ctrl-C or SIGTERM (a scheduler's kill) stopped the run: the outputs so far are written, marked incomplete."""
 
 SUMMARY_KEYS = ["sim_seconds", "wall_seconds", "vehicles_completed", "pedestrians_completed", "vehicle_mean_delay_s",
                 "pedestrian_mean_delay_s", "interactions", "games_played", "near_misses", "collisions"]
@@ -25,7 +28,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--pedestrians", choices=PEDESTRIAN_POLICIES, help="pedestrian policy (default: the scenario's)")
     parser.add_argument("--seed", type=int, help="seed of demand and decisions (default: the scenario's)")
     parser.add_argument("--duration", type=float, metavar="SECONDS", help="simulated seconds (default: the scenario's)")
-    parser.add_argument("--out", type=Path, help="output directory (default results/sumo/SCENARIO-POLICY-PEDESTRIANS-SEED)")
+    parser.add_argument("--out", type=Path, help="output directory (default results/sumo/SCENARIO-POLICY-PEDESTRIANS-SEED); "
+                        "one that holds files already is refused unless --overwrite")
+    parser.add_argument("--overwrite", action="store_true", help="replace the outputs of an earlier run in --out")
     parser.add_argument("--decisions", action=argparse.BooleanOptionalAction, default=True,
                         help="write decisions.csv, a row per live pair per decision step (default: yes)")
     parser.add_argument("--gui", action="store_true", help="watch it in sumo-gui (through TraCI)")
@@ -34,8 +39,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from chicken_traffic.sumo.runner import simulate
     from chicken_traffic.sumo.scenario import load_scenario
+    from chicken_traffic.sumo.sweep import sigterm_as_interrupt
 
     scenario = load_scenario(args.scenario)
     overrides = {key: value for key, value in (("seed", args.seed), ("duration_s", args.duration)) if value is not None}
@@ -43,7 +48,21 @@ def run(args: argparse.Namespace) -> int:
     policy = args.policy or scenario["policy"]
     pedestrians = args.pedestrians or scenario["pedestrians"]["policy"]
     out = args.out or Path("results/sumo") / f"{scenario.name}-{policy}-{pedestrians}-{scenario['seed']}"
-    summary = simulate(scenario, policy, pedestrians, out, gui=args.gui, progress=not args.quiet, decisions=args.decisions)
+    if out.exists() and not out.is_dir():
+        raise ChickenInputError(f"--out {out} is a file; give a directory")
+    if out.is_dir() and any(out.iterdir()):
+        if not args.overwrite:
+            raise ChickenInputError(f"--out {out} holds files already (an earlier run?); give --overwrite to replace them, "
+                                    "or another --out")
+        (out / "summary.json").unlink(missing_ok=True)  # an interrupted set-up must not leave the earlier run's summary
+    with sigterm_as_interrupt():
+        try:
+            from chicken_traffic.sumo.runner import simulate
+
+            summary = simulate(scenario, policy, pedestrians, out, gui=args.gui, progress=not args.quiet, decisions=args.decisions)
+        except KeyboardInterrupt:  # while the net and its conflicts were read (the run's own set-up ends in a summary)
+            print(f"chicken-traffic simulate: interrupted before {out / 'summary.json'} was written", file=sys.stderr)
+            return EXIT_INTERRUPTED
     print(f"{scenario.name}: vehicles {policy}, pedestrians {pedestrians}, seed {scenario['seed']}"
           + ("" if summary["complete"] else "  (INCOMPLETE: interrupted)"))
     for key in SUMMARY_KEYS:

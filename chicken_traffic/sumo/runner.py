@@ -133,23 +133,28 @@ class Run:
 
     # -- set-up -----------------------------------------------------------------------------
     def _start(self) -> Any:
+        """Write the routes, start SUMO and subscribe; returns the simulator (libsumo or traci)."""
         self.out_dir.mkdir(parents=True, exist_ok=True)
         routes = self.out_dir / metrics.output_name("routes.rou.xml", self.compressed)
         ignores = self.pedestrian_policy in ("chicken", "assertive")
         self.controlled_ids = demand.write_routes(self.scenario, self.conflicts, routes, pedestrian_ignores_vehicles=ignores)
         sim = backend.simulator(self.traci)
         try:
-            with backend.native_stderr(self.out_dir / "sumo-errors.log"):
-                sim.start(sumo_command(self.net, routes, self.out_dir, self.scenario, self.gui, self.compressed))
-        except Exception as exc:  # libsumo and traci raise their own types; all mean SUMO refused the input
-            raise ChickenInputError(f"SUMO could not start the scenario: {self._sumo_error(exc)}") from None
-        sim.simulation.subscribe([tc.VAR_DEPARTED_VEHICLES_IDS, tc.VAR_DEPARTED_PERSONS_IDS,
-                                  tc.VAR_ARRIVED_VEHICLES_IDS, tc.VAR_ARRIVED_PERSONS_IDS])
-        # Only people near a crossing can be in a game: one context subscription per junction with
-        # crossings instead of one subscription per person (most of a city's walkers are elsewhere).
-        reach = self.scenario["lookahead_s"] * self.scenario["pedestrians"]["speed_mps"]
-        for junction_id, (_, _, radius) in self.conflicts.junctions.items():
-            sim.junction.subscribeContext(junction_id, tc.CMD_GET_PERSON_VARIABLE, radius + reach, PERSON_VARIABLES)
+            try:
+                with backend.native_stderr(self.out_dir / "sumo-errors.log"):
+                    sim.start(sumo_command(self.net, routes, self.out_dir, self.scenario, self.gui, self.compressed))
+            except Exception as exc:  # libsumo and traci raise their own types; all mean SUMO refused the input
+                raise ChickenInputError(f"SUMO could not start the scenario: {self._sumo_error(exc)}") from None
+            sim.simulation.subscribe([tc.VAR_DEPARTED_VEHICLES_IDS, tc.VAR_DEPARTED_PERSONS_IDS,
+                                      tc.VAR_ARRIVED_VEHICLES_IDS, tc.VAR_ARRIVED_PERSONS_IDS])
+            # Only people near a crossing can be in a game: one context subscription per junction with
+            # crossings instead of one subscription per person (most of a city's walkers are elsewhere).
+            reach = self.scenario["lookahead_s"] * self.scenario["pedestrians"]["speed_mps"]
+            for junction_id, (_, _, radius) in self.conflicts.junctions.items():
+                sim.junction.subscribeContext(junction_id, tc.CMD_GET_PERSON_VARIABLE, radius + reach, PERSON_VARIABLES)
+        except BaseException:  # a Ctrl-C as SUMO came up: close it, so that what it wrote is whole XML
+            _close_quietly(sim)
+            raise
         return sim
 
     def _sumo_error(self, exc: Exception) -> str:
@@ -486,14 +491,16 @@ class Run:
         from tqdm import tqdm
 
         sc = self.scenario
-        sim = self._start()
         recorder = metrics.Recorder(self.out_dir, decisions=self.decisions, compressed=self.compressed)
         every = max(1, round(sc["decision_period_s"] / sc["step_length_s"]))
         steps = int(round(sc["duration_s"] / sc["step_length_s"]))
-        complete, step, started = False, 0, time.perf_counter()
+        complete, step, sim = False, 0, None
         bar = tqdm(total=round(sc["duration_s"]), unit="sim s", disable=not self.progress, leave=False,
                    desc=f"{sc.name} {self.policy}/{self.pedestrian_policy}")
+        started = time.perf_counter()
         try:
+            sim = self._start()  # in here: a Ctrl-C while the routes are written or SUMO loads ends in a summary too
+            started = time.perf_counter()
             for step in range(1, steps + 1):
                 sim.simulationStep()
                 self._on_departures(sim, sim.simulation.getSubscriptionResults())
@@ -525,7 +532,8 @@ class Run:
             self.pair_finder.save_extents()
             recorder.close_all(step * sc["step_length_s"])
             recorder.shutdown()
-            _close_quietly(sim)  # writes tripinfo.xml
+            if sim is not None:
+                _close_quietly(sim)  # writes tripinfo.xml
         summary = self._summary(recorder, complete, step * sc["step_length_s"], wall)
         metrics.write_summary(self.out_dir / "summary.json", summary)
         return summary

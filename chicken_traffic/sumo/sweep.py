@@ -352,8 +352,8 @@ def _outcome(future: Future) -> dict[str, Any]:
 
 
 @contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    """SIGTERM (a scheduler's kill, ``timeout``) stops the sweep like Ctrl-C: finished runs are kept."""
+def sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM (a scheduler's kill, ``timeout``) stops a sweep or a ``simulate`` run like Ctrl-C: what finished is kept."""
     def interrupt(signum: int, frame: Any) -> None:
         raise KeyboardInterrupt
 
@@ -449,7 +449,7 @@ def run_sweep(spec: SweepSpec, out_dir: Path, jobs: int = 2, dask: str | None = 
         bar.update(1)
 
     show()
-    with _sigterm_as_interrupt(), bar, run_executor(jobs, dask) as pool:
+    with sigterm_as_interrupt(), bar, run_executor(jobs, dask) as pool:
         pending: dict[Future, int] = {}
         try:
             for index, task in enumerate(tasks):
