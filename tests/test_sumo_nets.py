@@ -72,3 +72,34 @@ def test_broken_sources_and_files_give_one_clear_error(tmp_path):
         nets.resolve_net(str(tmp_path / "missing.net.xml"))
     with pytest.raises(ChickenInputError, match="neither a known net"):
         nets.resolve_net("atlantis")
+
+
+BAD_GEOMETRY = [
+    # (lane or edge, attribute, value, the error's end)
+    ("lane", "CE_0", "shape", "nan,nan 250.00,-1.60", "lane 'CE_0' has shape 'nan,nan 250.00,-1.60'; allowed: two or more finite x,y points separated by spaces"),
+    ("lane", ":C_c0_0", "shape", "1.50,-3.20 inf,3.20", "lane ':C_c0_0' has shape '1.50,-3.20 inf,3.20'; allowed: two or more"),
+    ("lane", ":C_c0_0", "shape", "1.50,-3.20", "lane ':C_c0_0' has shape '1.50,-3.20'; allowed: two or more finite x,y points"),
+    ("lane", "CE_0", "length", "-5.00", "lane 'CE_0' has length '-5.00'; allowed: a finite number of metres >= 0"),
+    ("lane", ":C_0_0", "length", "nan", "lane ':C_0_0' has length 'nan'; allowed: a finite number of metres >= 0"),
+    ("edge", "CE", "shape", "4.50,-1.60 x,0", "edge 'CE' has shape '4.50,-1.60 x,0'; allowed: two or more finite x,y points"),
+    ("junction", "E", "shape", "250.00,nan", "junction 'E' has shape '250.00,nan'; allowed: one or more finite x,y points"),
+]
+
+
+@pytest.mark.parametrize("tag, element_id, attribute, value, message", BAD_GEOMETRY,
+                         ids=[f"{case[1]} {case[2]} {case[3]}" for case in BAD_GEOMETRY])
+def test_a_net_with_impossible_geometry_is_one_error_naming_the_file_the_id_and_what_is_allowed(tmp_path, built, tag, element_id,
+                                                                                                  attribute, value, message):
+    tree = ET.parse(built["crosswalk"])
+    (element,) = [e for e in tree.getroot().iter(tag) if e.get("id") == element_id]
+    element.set(attribute, value)
+    bad = tmp_path / "bad.net.xml"
+    tree.write(bad)
+    with pytest.raises(ChickenInputError) as error:
+        build_conflict_map(bad)
+    assert str(error.value).startswith(f"net file {bad}: {message}")
+
+
+def test_the_shipped_nets_have_sound_geometry(built):
+    for path in built.values():
+        nets.check_geometry(ET.parse(path).getroot(), path)  # the check is not stricter than netconvert's own output

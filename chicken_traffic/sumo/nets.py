@@ -8,6 +8,7 @@ the SUMO version, so a changed source or a new SUMO rebuilds and an unchanged on
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 import subprocess
 import xml.etree.ElementTree as ET
@@ -117,8 +118,39 @@ def crossings(net_path: Path) -> dict[str, list[str]]:
         raise ChickenInputError(f"net file {net_path} is not readable SUMO XML: {exc}") from None
     if root.tag != "net":
         raise ChickenInputError(f"net file {net_path} is not a SUMO network (root element <{root.tag}>, expected <net>)")
+    check_geometry(root, net_path)
     return {
         edge.get("id"): edge.get("crossingEdges", "").split()
         for edge in root.iter("edge")
         if edge.get("function") == "crossing"
     }
+
+
+def _finite_number(text: str) -> bool:
+    try:
+        return math.isfinite(float(text))
+    except ValueError:
+        return False
+
+
+def check_geometry(root: ET.Element, net_path: Path) -> None:
+    """Every lane's ``length`` is a finite number >= 0 and every ``shape`` (of a lane, edge or
+    junction) is finite ``x,y[,z]`` points, two or more for a lane or edge: NaN or a negative length
+    would otherwise run on as wrong distances or fail deep inside the conflict geometry."""
+    for element in root.iter():
+        if element.tag not in ("lane", "edge", "junction"):
+            continue
+        what = f"net file {net_path}: {element.tag} {element.get('id')!r}"
+        length = element.get("length")
+        if element.tag == "lane" and (length is None or not _finite_number(length) or float(length) < 0):
+            raise ChickenInputError(f"{what} has length {length!r}; allowed: a finite number of metres >= 0")
+        shape = element.get("shape")
+        if shape is None or (element.tag == "junction" and not shape.strip()):
+            if element.tag == "lane":
+                raise ChickenInputError(f"{what} has no shape; allowed: two or more finite x,y points")
+            continue
+        points = [point.split(",") for point in shape.split()]
+        least = 1 if element.tag == "junction" else 2
+        if len(points) < least or not all(len(p) in (2, 3) and all(_finite_number(v) for v in p) for p in points):
+            raise ChickenInputError(f"{what} has shape {shape[:60]!r}; allowed: {'two' if least == 2 else 'one'} or more "
+                                    "finite x,y points separated by spaces")
