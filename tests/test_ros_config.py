@@ -131,6 +131,19 @@ def test_velocity_from_successive_positions_is_smoothed():
     assert tracker.tracks["3"].velocity == pytest.approx((0.0, 0.5))
     tracker.update([("3", 5.0, 5.0)], SECOND // 10, 3 * SECOND // 10)  # stamped before the last: no new motion
     assert tracker.tracks["3"].position == (0.0, 0.1)
+    assert tracker.tracks["3"].seen_ns == 3 * SECOND // 10, "but the pedestrian is still there: the track is refreshed"
+
+
+def test_a_detection_stamped_ahead_does_not_hide_the_detections_after_it():
+    """Issue 13: one detection stamped far ahead (sec = 2147483000), then ordinary ones at 10 Hz. Each one after it is
+    stamped before it, so none measures motion, but every one shows the pedestrian there: fresh all along."""
+    tracker = PedestrianTracker(smoothing=0.5, gate=1.0, forget_after_ns=10 * SECOND)
+    tracker.update([("3", 0.0, 0.0)], 2147483000 * SECOND, 0)
+    for tick in range(1, 31):
+        t = tick * SECOND // 10
+        tracker.update([("3", 0.0, 0.04 * tick)], t, t)
+        assert list(tracker.fresh(t + SECOND // 2, SECOND)) == ["3"], tick
+    assert tracker.tracks["3"].seen_ns == 3 * SECOND
 
 
 def test_detections_without_id_continue_the_nearest_track_within_the_gate():

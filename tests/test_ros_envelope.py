@@ -40,11 +40,14 @@ LONG_PLAN = ((0.0, 0.0), (20.0, 0.0))
 
 
 def moving_pod(**settings):
-    """A core with the pod at the origin on a plan along +x, nav2 commanding 0.2 m/s (passed on: commanded 0.2)."""
+    """A core with the pod at the origin on a plan along +x, perception reporting nobody, a first decision, and nav2
+    commanding 0.2 m/s (passed on: commanded 0.2)."""
     core = make_core(**settings)
     core.on_pose(pose(T0), T0)
     core.on_plan(plan(T0, LONG_PLAN), T0)
-    assert core.on_cmd_vel(FORWARD) == FORWARD
+    core.on_detections(m.Detection3DArray(header(T0), []), T0)
+    core.decide(T0)
+    assert core.on_cmd_vel(FORWARD, T0) == FORWARD
     return core
 
 
@@ -162,8 +165,8 @@ def test_a_pedestrian_standing_on_the_plan(x, state, cap, level):
     assert verdict.speed_source == "commanded" and (record.reason, record.action) == ("pedestrian-stationary", "FAST")
     held = core.held
     assert held == (m.Twist() if cap == 0 else None), "a brake or stop publishes the zero Twist itself"
-    assert core.on_cmd_vel(FORWARD) == (FORWARD if cap else m.Twist())
-    assert core.on_cmd_vel(REVERSE) == REVERSE, "reversing passes unchanged"
+    assert core.on_cmd_vel(FORWARD, T0) == (FORWARD if cap else m.Twist())
+    assert core.on_cmd_vel(REVERSE, T0) == REVERSE, "reversing passes unchanged"
     status = diagnostics(record).status[0]
     values = {kv.key: kv.value for kv in status.values}
     assert status.level == level and values["state"] == state and values["can_stop"] == str(x - 1.45 >= 0.02).lower()
@@ -173,14 +176,14 @@ def test_a_pedestrian_standing_on_the_plan(x, state, cap, level):
 def test_beside_the_plan_and_past_it():
     far = moving_pod()
     seen(far, 4.0, -3.0)  # standing 3 m off: enters in 2 / 0.4 = 5 s; the pod is 2.55 m out, option kept
-    assert (far.decide(T0).envelope.state, far.on_cmd_vel(FORWARD)) == (KEEP_OPTION, FORWARD)
+    assert (far.decide(T0).envelope.state, far.on_cmd_vel(FORWARD, T0)) == (KEEP_OPTION, FORWARD)
     # d = 0.40 < 0.42, where only a person who cannot come into the band lets the pod on
     past = moving_pod()
     seen(past, 1.85, 1.2, velocity=(0.0, 0.4))  # 0.2 m beyond the band's far edge, walking away: it does not come back
-    assert past.decide(T0).envelope.state == FREE and past.on_cmd_vel(FORWARD) == FORWARD
+    assert past.decide(T0).envelope.state == FREE and past.on_cmd_vel(FORWARD, T0) == FORWARD
     worst = moving_pod(envelope={**load_config()["envelope"], "assumption": "worst-case"})
     seen(worst, 1.85, 1.2, velocity=(0.0, 0.4))  # RSS-like: it may turn back at once, 0.5 s from the band
-    assert worst.decide(T0).envelope.state == BRAKE and worst.on_cmd_vel(FORWARD) == m.Twist()
+    assert worst.decide(T0).envelope.state == BRAKE and worst.on_cmd_vel(FORWARD, T0) == m.Twist()
 
 
 def test_a_silent_nav2_is_held_at_zero_and_reversing_is_not_repeated():
@@ -189,7 +192,7 @@ def test_a_silent_nav2_is_held_at_zero_and_reversing_is_not_repeated():
     assert core.decide(T0).envelope.state == BRAKE and core.held == m.Twist()
     core.decide(T0 + SECOND // 2)  # no nav2 command since: held still the zero Twist, not nav2's old 0.2
     assert core.held == m.Twist()
-    core.on_cmd_vel(REVERSE)
+    core.on_cmd_vel(REVERSE, T0 + SECOND)
     core.decide(T0 + SECOND)
     assert core.held is None, "nav2 reversing away: its own commands pass, none is repeated"
 
@@ -200,7 +203,8 @@ def test_without_pose_or_pedestrian_there_is_no_cap():
     assert diagnostics(core.current).status[0].level == m.DiagnosticStatus.STALE
     core.on_pose(pose(T0), T0)
     core.on_plan(plan(T0, LONG_PLAN), T0)
-    assert core.decide(T0).envelope.state == FREE and core.on_cmd_vel(FORWARD) == FORWARD
+    core.on_detections(m.Detection3DArray(header(T0), []), T0)
+    assert core.decide(T0).envelope.state == FREE and core.on_cmd_vel(FORWARD, T0) == FORWARD
     off = make_core(safety="none")
     assert off.decide(T0).envelope.state == "off" and diagnostics(off.current).status[0].level == m.DiagnosticStatus.WARN
 
@@ -208,7 +212,7 @@ def test_without_pose_or_pedestrian_there_is_no_cap():
 def test_committed_clears_at_nav2s_speed_despite_a_slow_draw():
     core = moving_pod()
     core.current = replace(core.current, action="SLOW", speed_multiplier=0.5, envelope=EnvelopeStatus(COMMITTED, cap_mps=0.2, clears=True))
-    assert core.on_cmd_vel(FORWARD) == FORWARD
+    assert core.on_cmd_vel(FORWARD, T0) == FORWARD
 
 
 def test_a_bystander_beside_the_pod_commits_it_to_nothing():
@@ -230,7 +234,7 @@ def test_an_exception_in_the_envelope_stops_the_pod():
     core.envelope = replace(core.envelope, stale_after_ns="not a number")  # a bug in the envelope's inputs
     record = core.decide(T0)
     assert (record.envelope.state, record.envelope.cap_mps, record.errors) == ("error", 0.0, 1)
-    assert core.held == m.Twist() and core.on_cmd_vel(FORWARD) == m.Twist()
+    assert core.held == m.Twist() and core.on_cmd_vel(FORWARD, T0) == m.Twist()
     assert diagnostics(record).status[0].level == m.DiagnosticStatus.ERROR
 
 
@@ -281,7 +285,7 @@ def test_the_stop_is_held_while_a_pedestrian_stands_in_the_band(d, offset, steps
         if step == 0:  # the pod was moving: brake or emergency, which publish the stop themselves
             assert verdict.state in (BRAKE, EMERGENCY) and core.held == m.Twist()
         for command in commands:
-            published = core.on_cmd_vel(command)
+            published = core.on_cmd_vel(command, now)
             assert_not_faster(command, published)
             assert published == (command if command.linear.x < 0 else m.Twist())
 
@@ -315,8 +319,9 @@ def test_stale_perception_never_reopens_a_stop(x, y, vx, vy, gaps, commands):
     for gap, command in zip(gaps, [*commands, *[FORWARD] * len(gaps)]):
         now += int(gap * SECOND)
         core.on_pose(pose(now), now)
+        core.on_plan(plan(now, LONG_PLAN), now)  # nav2 replans: the plan never times out here
         record = core.decide(now)
-        published = core.on_cmd_vel(command)
+        published = core.on_cmd_vel(command, now)
         assert_not_faster(command, published)
         if stopped and record.reason == "pedestrian-timeout":
             assert record.envelope.cap_mps == 0.0 and forward(published) <= 0.0, record.envelope
@@ -330,17 +335,19 @@ def test_a_stale_track_comes_to_block_the_plan_and_is_forgotten_only_when_percep
     assert core.decide(T0).envelope.state == KEEP_OPTION
     later = T0 + 6 * SECOND  # grown by 0.4 * 6 = 2.4 m: band 3.4 m (it may be on the plan), zone 3.1 m: d = 4 - 0.75 - 3.1
     core.on_pose(pose(later), later)
+    core.on_plan(plan(later, LONG_PLAN), later)
     record = core.decide(later)
     assert (record.reason, record.action) == ("pedestrian-timeout", "FAST"), "for the game a stale track is no game"
     verdict = record.envelope
     assert (verdict.state, verdict.cap_mps, verdict.stale, verdict.pedestrian_inside) == (BRAKE, 0.0, True, True)
-    assert verdict.vehicle_distance_m == pytest.approx(0.15) and core.on_cmd_vel(FORWARD) == m.Twist()
+    assert verdict.vehicle_distance_m == pytest.approx(0.15) and core.on_cmd_vel(FORWARD, T0) == m.Twist()
     much_later = later + 100 * SECOND
     core.on_pose(pose(much_later), much_later)
+    core.on_plan(plan(much_later, LONG_PLAN), much_later)
     assert core.decide(much_later).envelope.cap_mps == 0.0, "silent perception: still possibly there"
     core.on_detections(m.Detection3DArray(header(much_later), []), much_later)  # perception reports: nobody
     assert core.decide(much_later).envelope == EnvelopeStatus(FREE, message="no pedestrian tracked")
-    assert core.on_cmd_vel(FORWARD) == FORWARD
+    assert core.on_cmd_vel(FORWARD, much_later) == FORWARD
 
 
 @given(command=finite_twists, multiplier=st.floats(allow_nan=True), cap=st.one_of(st.floats(allow_nan=True), st.just(math.inf)))
@@ -393,13 +400,16 @@ def test_a_recording_from_before_the_envelope_replays_without_it(tmp_path):
         take("detections", detection(now - SECOND // 10, 0.4, -0.84), now - SECOND // 10)  # a collision course, a game
         take("detections", detection(now, 0.4, -0.80), now)
         status = node.decide(now).to_dict()
-        del status["envelope"]
+        for key in ("envelope", "stopped", "nav2_silent", "stamp_rejected"):  # fields it did not have
+            del status[key]
+        if node.held is not None:  # as the node does: the decision's own command before its status
+            recorder.write(topics["cmd_vel_out"], node.held, now)
         recorder.write(topics["status"], m.String(json.dumps(status)), now)
-        recorder.write(topics["cmd_vel_out"], node.on_cmd_vel(FORWARD), now)
+        recorder.write(topics["cmd_vel_out"], node.on_cmd_vel(FORWARD, now), now)
         recorder.write(topics["cmd_vel"], FORWARD, now)
     recorder.close(complete=True)
     report = replay(tmp_path / "old.mcap")
-    assert (report.decisions, report.identical, report.commands, report.identical_commands) == (6, 6, 6, 6), report.mismatches
+    assert (report.decisions, report.identical, report.commands, report.identical_commands) == (6, 6, 7, 7), report.mismatches
 
 
 # -- the node on loopback DDS ------------------------------------------------------------------------------------
@@ -437,8 +447,8 @@ def test_the_node_stops_for_a_pedestrian_who_steps_out_late(tmp_path, monkeypatc
             if appeared is None and x >= 0.6:
                 appeared = now
             walked = -0.5 + 0.4 * (now - appeared) if appeared is not None else None
-            if walked is not None:
-                peer.publish("detections", m.Detection3DArray(stamp, [m.Detection3D(stamp, [], m.BoundingBox3D(m.Pose(m.Point(2.0, walked, 0.9))), "42")]))
+            people = [] if walked is None else [m.Detection3D(stamp, [], m.BoundingBox3D(m.Pose(m.Point(2.0, walked, 0.9))), "42")]
+            peer.publish("detections", m.Detection3DArray(stamp, people))  # perception reports, nobody at first
             if silent_until is None and levels and levels[-1][1] == m.DiagnosticStatus.ERROR:
                 silent_until = now + 0.5  # nav2 falls silent for half a second: the stop must still be published
             if silent_until is None or now > silent_until:
@@ -460,9 +470,9 @@ def test_the_node_stops_for_a_pedestrian_who_steps_out_late(tmp_path, monkeypatc
     assert errors and errors[0]["state"] == EMERGENCY and errors[0]["track"] == "42" and errors[0]["pedestrian_inside"] == "true"
     assert -0.2 < float(errors[0]["vehicle_distance_m"]) < 0.0 and errors[0]["can_stop"] == "false"
     assert errors[0]["speed_source"] == "commanded"
-    first_stop = next(t for t, _, o in outputs if o == m.Twist())
+    first_stop = next(t for t, walked, o in outputs if walked is not None and o == m.Twist())  # not the stops before the first decisions
     assert first_stop - appeared < 0.5, "within a few periods of 0.1 s"
-    held = [o for t, walked, o in outputs if first_stop <= t and walked < 1.0]
+    held = [o for t, walked, o in outputs if first_stop <= t and walked is not None and walked < 1.0]
     assert held and all(o == m.Twist() for o in held), "nothing but zero while the pedestrian is in the band"
     silence = [t for t, walked, o in outputs if silent_until is not None and silent_until - 0.5 < t <= silent_until]
     assert len(silence) >= 2, "decisions publish the stop while nav2 is silent"

@@ -71,6 +71,10 @@ def plan(frame: str = "map") -> m.Path:
     return m.Path(h, [m.PoseStamped(h, m.Pose(m.Point(x, y, 0.0))) for x, y in PLAN])
 
 
+def nobody() -> m.Detection3DArray:
+    return m.Detection3DArray(header(), [])
+
+
 def pedestrian_at(x: float, y: float) -> m.Detection3DArray:
     h = header()
     return m.Detection3DArray(h, [m.Detection3D(h, [], m.BoundingBox3D(m.Pose(m.Point(x, y, 0.9))), "42")])
@@ -113,7 +117,10 @@ def drive_a_node(record: Path) -> dict:
 
         peer.publish("pose", pose_at(0.0))
         peer.publish("plan", plan())
-        seen["no_pedestrian"] = wait_status(peer, lambda s: s["reason"] == "no-pedestrian")
+        seen["no_perception"] = wait_status(peer, lambda s: s["stopped"] == "no-perception")
+        seen["no_perception_command"] = forwarded(peer, COMMAND)
+        peer.publish("detections", nobody())
+        seen["no_pedestrian"] = wait_status(peer, lambda s: s["reason"] == "no-pedestrian" and s["stopped"] is None)
         seen["no_pedestrian_command"] = forwarded(peer, COMMAND)
 
         # Vehicle along x at 0.2 m/s, pedestrian along y at 0.4 m/s: both reach (0.6, 0) after 3 s.
@@ -150,9 +157,10 @@ def drive_a_node(record: Path) -> dict:
     return seen
 
 
-def test_nav2_passes_through_without_pose_or_pedestrian(run):
-    assert run["no_pose"] is not None and run["no_pose"]["action"] == "FAST"
-    assert run["no_pose_command"] == COMMAND
+def test_without_pose_or_perception_the_pod_stops_and_with_nobody_in_sight_nav2_passes(run):
+    assert run["no_pose"] is not None and (run["no_pose"]["action"], run["no_pose"]["stopped"]) == ("FAST", "no-pose")
+    assert run["no_pose_command"] == m.Twist()
+    assert run["no_perception"] is not None and run["no_perception_command"] == m.Twist()
     assert run["no_pedestrian"] is not None and run["no_pedestrian"]["vehicle_xy"] == [0.0, 0.0]
     assert run["no_pedestrian_command"] == COMMAND
 

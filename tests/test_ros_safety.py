@@ -96,7 +96,7 @@ def test_core_never_raises_and_never_speeds_up(sequence, seed):
     for kind, dt, frame, message in sequence:
         now += dt
         if kind == "cmd_vel":
-            published = core.on_cmd_vel(message)
+            published = core.on_cmd_vel(message, now)
             finite_command = all(math.isfinite(v) for v in (*vars(message.linear).values(), *vars(message.angular).values()))
             assert (published is None) == (not finite_command)
             if published is not None:
@@ -149,35 +149,71 @@ def walking_pedestrian(core: ModulatorCore, t_ns: int) -> None:
 COMMAND = m.Twist(m.Vector3(0.2, 0.0, 0.0), m.Vector3(0.0, 0.0, 0.3))
 
 
-@pytest.mark.parametrize("missing, reason", [("pose", "no-pose"), ("plan", "no-plan"), ("pedestrian", "no-pedestrian")])
-def test_missing_input_passes_nav2_through(missing, reason):
-    core = make_core()
+def nobody(t_ns: int) -> m.Detection3DArray:
+    """Perception's report of nobody in sight."""
+    return m.Detection3DArray(header(t_ns), [])
+
+
+@pytest.mark.parametrize("safety", ["envelope", "none"])
+@pytest.mark.parametrize("missing, reason, stopped", [
+    ("pose", "no-pose", "no-pose"), ("plan", "no-plan", "no-plan"), ("perception", "no-pedestrian", "no-perception"),
+])
+def test_a_missing_input_stops_the_pod(missing, reason, stopped, safety):
+    """Without a pose, a plan, or any word from perception the node cannot see: the zero Twist, reversing included,
+    published by the decision itself too; with the game's or the envelope's safety alike."""
+    core = make_core(safety=safety)
     if missing != "pose":
         core.on_pose(pose(T0), T0)
     if missing != "plan":
         core.on_plan(plan(T0), T0)
-    if missing != "pedestrian":
-        walking_pedestrian(core, T0)
+    if missing != "perception":
+        core.on_detections(nobody(T0), T0)
+    core.on_cmd_vel(COMMAND, T0)
     record = core.decide(T0)
-    assert (record.reason, record.action, record.game_played) == (reason, "FAST", False)
-    assert core.on_cmd_vel(COMMAND) == COMMAND
+    assert (record.reason, record.action, record.game_played, record.stopped) == (reason, "FAST", False, stopped)
+    assert core.held == m.Twist(), "nav2 spoke since the previous decision: the decision publishes the stop itself"
+    assert core.on_cmd_vel(COMMAND, T0) == m.Twist()
+    assert core.on_cmd_vel(m.Twist(m.Vector3(-0.2, 0.0, 0.0), m.Vector3()), T0) == m.Twist()
     info = game_info(record, "map")
     assert not info.game_played and not info.yielding and info.player1discrete == -1 and math.isnan(info.player1yieldprob)
+    inputs = diagnostics(record).status[1]
+    assert inputs.level == m.DiagnosticStatus.ERROR and inputs.message == f"stopped: {stopped}"
 
 
-def test_stale_pedestrian_and_pose_pass_through():
-    """The game alone: a stale track is no game (the envelope's view of it: test_ros_envelope)."""
+def test_nobody_in_sight_passes_nav2_through():
+    core = make_core()
+    core.on_pose(pose(T0), T0)
+    core.on_plan(plan(T0), T0)
+    core.on_detections(nobody(T0), T0)
+    record = core.decide(T0)
+    assert (record.reason, record.stopped) == ("no-pedestrian", None)
+    assert core.on_cmd_vel(COMMAND, T0) == COMMAND
+    assert diagnostics(record).status[1].level == m.DiagnosticStatus.OK
+
+
+def test_before_the_first_decision_the_pod_stops():
+    assert make_core().on_cmd_vel(COMMAND, T0) == m.Twist()
+
+
+def test_stale_pedestrian_passes_through_and_a_stale_pose_stops():
+    """The game alone: a stale track, perception still reporting, is no game (the envelope's view of it:
+    test_ros_envelope); a stale pose (older than pose_timeout, 1 s) is a stop; a fresh one moves the pod again."""
     core = make_core(safety="none")
     core.on_pose(pose(T0), T0)
     core.on_plan(plan(T0), T0)
     walking_pedestrian(core, T0)
     assert core.decide(T0).reason == "game"
-    later = T0 + int(1.2 * SECOND)  # the track is older than pedestrian_timeout (1 s) ...
+    later = T0 + int(1.2 * SECOND)  # the track is older than pedestrian_timeout (1 s), perception reports nobody
     core.on_pose(pose(later), later)
-    assert core.decide(later).reason == "pedestrian-timeout"
-    assert core.on_cmd_vel(COMMAND) == COMMAND
-    walking_pedestrian(core, later + 3 * SECOND)  # ... and the pose older than pose_timeout
-    assert core.decide(later + 3 * SECOND).reason == "pose-timeout"
+    core.on_detections(nobody(later), later)
+    assert (core.decide(later).reason, core.current.stopped) == ("pedestrian-timeout", None)
+    assert core.on_cmd_vel(COMMAND, later) == COMMAND
+    stale = later + SECOND + 1  # the pose 1 s and 1 ns old
+    core.on_detections(nobody(stale), stale)
+    assert (core.decide(stale).reason, core.current.stopped) == ("pose-timeout", "pose-timeout")
+    assert core.on_cmd_vel(COMMAND, stale) == m.Twist()
+    core.on_pose(pose(stale), stale)
+    assert core.decide(stale).stopped is None and core.on_cmd_vel(COMMAND, stale) == COMMAND
 
 
 def test_a_game_modulates_by_the_drawn_action():
@@ -191,10 +227,10 @@ def test_a_game_modulates_by_the_drawn_action():
         assert record.game_played and record.reason == "game" and record.pedestrian_track == "7"
         assert record.vehicle_boxes == 5 and record.pedestrian_boxes == 4 and record.game_boxes == 4
         assert record.pedestrian_velocity == pytest.approx((0.0, 0.4))
-        published = core.on_cmd_vel(COMMAND)
+        published = core.on_cmd_vel(COMMAND, T0)
         assert published.linear.x == pytest.approx(0.2 * record.speed_multiplier) and published.angular == COMMAND.angular
         reverse = m.Twist(m.Vector3(-0.2, 0.0, 0.0), m.Vector3(0.0, 0.0, 0.3))
-        assert core.on_cmd_vel(reverse) == reverse
+        assert core.on_cmd_vel(reverse, T0) == reverse
         info = game_info(record, "map")
         assert info.yielding == (record.action == "SLOW") and info.player1yieldprob == record.vehicle_yield_prob
         assert (info.player1discrete, info.player2discrete) == (5, 4)
@@ -231,7 +267,7 @@ def test_an_exception_in_the_decision_code_means_slow_and_is_counted(caplog):
         record = core.decide(T0)
     assert (record.reason, record.action, record.speed_multiplier, record.errors) == ("error", "SLOW", 0.5, 1)
     assert len(caplog.records) == 1 and "ChickenInputError" in caplog.records[0].getMessage()
-    assert core.on_cmd_vel(COMMAND).linear.x == pytest.approx(0.1)
+    assert core.on_cmd_vel(COMMAND, T0).linear.x == pytest.approx(0.1)
     assert game_info(record, "map").yielding
     core.on_pose(pose(T0), T0)  # the next period recovers, and the count stays
     record = core.decide(T0 + SECOND // 2)
@@ -250,7 +286,7 @@ def test_near_games_never_speed_up(x, y, vx, vy, seed, command):
     record = core.decide(T0)
     assert record.speed_multiplier == (0.5 if record.action == "SLOW" else 1.0)
     assert record.game_played or record.action == "FAST"
-    assert_not_faster(command, core.on_cmd_vel(command))
+    assert_not_faster(command, core.on_cmd_vel(command, T0))
 
 
 def test_people_messages_carry_the_velocity_used():

@@ -38,9 +38,15 @@ def default_config() -> dict[str, Any]:
         "map_frame": "map",
         "update_period": 0.5,  # s between decisions; a decision holds until the next
         "pedestrian_timeout": 1.0,  # s; an older track: no game (FAST)
-        "perception_timeout": 1.0,  # s; the envelope treats a track unseen this long as still possible, grown by FAST x age
-        "pose_timeout": 1.0,  # s; an older pose means no pose
-        "plan_timeout": None,  # s or None: nav2 publishes a plan only when it replans
+        "perception_timeout": 1.0,  # s; no pedestrian message (an empty one counts) this long: the node stops the pod; the envelope treats a track unseen this long as still possible, grown by FAST x age
+        "pose_timeout": 1.0,  # s; an older pose means no pose: the node stops the pod
+        "plan_timeout": 5.0,  # s; an older plan: the node stops the pod (nav2's default tree replans at 1 Hz)
+        "cmd_vel_timeout": 0.5,  # s without nav2's cmd_vel: the node publishes the zero Twist once, then nothing (twist_mux's timeout)
+        "stamp_tolerance": {  # s a header stamp may differ from the node's clock; beyond: dropped and counted
+            "future": 0.2,  # clocks of different machines disagree a little (chrony keeps them within ms)
+            "past": 1.0,  # the detector's and localisation's latency; an older measurement is stale already
+        },
+        "watchdog_timeout": 1.5,  # s without a decision tick: the watchdog publishes a stop and an ERROR diagnostic
         "velocity_smoothing": 0.5,  # weight of the newest velocity estimate (1 = no smoothing)
         "track_gate": 1.0,  # m; a detection without an id continues the nearest anonymous track this close
         "pedestrian_classes": [],  # hypothesis class_ids that are pedestrians; empty: every detection
@@ -72,9 +78,10 @@ PEDESTRIAN_SOURCES = ("detections", "people")
 SAFETY_MODES = ("envelope", "none")
 """envelope: the safety envelope caps every command (vehicle_io.envelope); none: the game alone."""
 
-_POSITIVE = ("update_period", "pedestrian_timeout", "perception_timeout", "pose_timeout", "track_gate", "pedestrian_radius",
-             "envelope.comfort_decel", "envelope.max_decel", "vehicle.length", "vehicle.width")
-_NON_NEGATIVE = ("envelope.stop_margin", "envelope.band_margin", "vehicle.front")
+_POSITIVE = ("update_period", "pedestrian_timeout", "perception_timeout", "pose_timeout", "plan_timeout", "cmd_vel_timeout",
+             "watchdog_timeout", "track_gate", "pedestrian_radius", "envelope.comfort_decel", "envelope.max_decel", "vehicle.length",
+             "vehicle.width")
+_NON_NEGATIVE = ("envelope.stop_margin", "envelope.band_margin", "vehicle.front", "stamp_tolerance.future", "stamp_tolerance.past")
 
 
 def validate(config: dict[str, Any]) -> dict[str, Any]:
@@ -84,8 +91,9 @@ def validate(config: dict[str, Any]) -> dict[str, Any]:
         _require_number(name, _setting(config, name), positive=True)
     for name in _NON_NEGATIVE:
         _require_number(name, _setting(config, name), positive=False)
-    if config["plan_timeout"] is not None:
-        _require_number("plan_timeout", config["plan_timeout"], positive=True)
+    if config["watchdog_timeout"] <= config["update_period"]:
+        raise ChickenInputError(f"watchdog_timeout ({config['watchdog_timeout']}) must be longer than update_period ({config['update_period']}): "
+                                "the watchdog would bark between two healthy ticks")
     _validate_envelope(config)
     smoothing = config["velocity_smoothing"]
     if isinstance(smoothing, bool) or not isinstance(smoothing, (int, float)) or not 0 < smoothing <= 1:

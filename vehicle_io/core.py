@@ -30,7 +30,20 @@ Safety invariants:
   (or all forgotten): no cap;
 - no pose, a pose older than ``pose_timeout``, no plan, no pedestrian, or pedestrian tracks
   older than ``pedestrian_timeout``: FAST for the game, and ``reason`` says why; without a pose
-  or a plan the envelope is ``inactive`` (no cap: it cannot place the pod);
+  or a plan the envelope is ``inactive`` (it cannot place the pod);
+- missing inputs fail safe: until the first decision, and from any decision at which the pose is
+  missing or older than ``pose_timeout``, the plan missing or older than ``plan_timeout``, or no
+  pedestrian message (an empty one counts) arrived for ``perception_timeout``, the node publishes
+  the zero Twist for every nav2 command, reversing included, and at every decision (``stopped``
+  names the input); an input's age is counted from its stamp (or its arrival, if later or
+  unstamped), and an age below zero (the clock stepped back past it) counts as stale;
+- nav2 silent for ``cmd_vel_timeout``: the first decision after publishes the zero Twist once,
+  then nothing until nav2 speaks again (``nav2_silent``), as nav2's velocity smoother does at its
+  ``velocity_timeout`` and twist_mux at an input's ``timeout``; a brake or a stop of the envelope
+  keeps publishing its zero at every decision as before;
+- a header stamp more than ``stamp_tolerance.future`` ahead of the node's clock or more than
+  ``stamp_tolerance.past`` behind it drops the message (one detection at a time), counted in
+  ``dropped`` and ``stamp_rejected``; a zero stamp means unstamped: its arrival counts;
 - a malformed message (NaN or infinite values, a path of fewer than two distinct points, a frame
   other than ``map_frame``) is dropped with one log line and counted; it never raises;
 - an exception inside the decision code never escapes ``decide``: it is logged, counted in
@@ -65,6 +78,8 @@ NO_PLAN = "no-plan"
 PLAN_TIMEOUT = "plan-timeout"
 NO_PEDESTRIAN = "no-pedestrian"
 PEDESTRIAN_TIMEOUT = "pedestrian-timeout"
+NO_PERCEPTION = "no-perception"
+PERCEPTION_TIMEOUT = "perception-timeout"
 ERROR = "error"
 
 SECOND = 1_000_000_000
@@ -92,6 +107,12 @@ class DecisionRecord:
     pedestrian_velocity: tuple[float, float] | None = None
     errors: int = 0
     dropped: int = 0
+    stamp_rejected: int = 0
+    """Messages (or detections) dropped for a stamp out of ``stamp_tolerance``, counted in ``dropped`` too."""
+    stopped: str | None = None
+    """The input whose absence stops the pod until the next decision (a reason such as ``pose-timeout``), else None."""
+    nav2_silent: bool = False
+    """No cmd_vel from nav2 for ``cmd_vel_timeout``."""
     envelope: EnvelopeStatus | None = None
     """The safety envelope's verdict (None only before it ran)."""
 
@@ -124,10 +145,16 @@ class ModulatorCore:
         self.envelope = PodEnvelope.from_config(config, self.controller.config) if config["safety"] == "envelope" else None
         self.errors = 0
         self.dropped: Counter[str] = Counter()
-        self.current = DecisionRecord(0, FAST, 1.0, STARTING, False)
+        self.stamp_rejected = 0
+        self.current = DecisionRecord(0, FAST, 1.0, STARTING, False, stopped=STARTING)
         self.nav2: Twist | None = None
         """nav2's latest finite command."""
+        self.nav2_seen_ns: int | None = None
+        self.perception_seen_ns: int | None = None
+        """When the latest pedestrian message (detections or people, an empty one included) was taken."""
         self._nav2_since_decision = False
+        self._silence_stopped = False
+        """The zero Twist of nav2's silence went out already: the next comes after nav2 speaks again."""
         self.commanded_speed = 0.0
         """The pod's speed as far as the node knows (m/s): its last published forward speed; the
         driver moves only on this node's output, so 0 before the first."""
@@ -148,6 +175,26 @@ class ModulatorCore:
             return False
         return True
 
+    def _stamp_ok(self, topic: str, stamp: int, now_ns: int) -> bool:
+        """False (dropped and counted) for a stamp outside ``stamp_tolerance`` of the node's clock; 0 is unstamped."""
+        tolerance = self.config["stamp_tolerance"]
+        ahead = stamp - now_ns
+        if stamp == 0 or -tolerance["past"] * SECOND <= ahead <= tolerance["future"] * SECOND:
+            return True
+        self.stamp_rejected += 1
+        self._drop(topic, f"stamp {ahead / SECOND:+.3f} s from the node's clock, allowed -{tolerance['past']} to +{tolerance['future']} s (stamp_tolerance)")
+        return False
+
+    @staticmethod
+    def _measured(stamp: int, now_ns: int) -> int:
+        """When an accepted message's content was measured: its stamp, or its arrival when unstamped or later."""
+        return min(stamp, now_ns) if stamp else now_ns
+
+    @staticmethod
+    def _fresh(seen_ns: int | None, timeout_s: float, now_ns: int) -> bool:
+        """Seen at most ``timeout_s`` before ``now_ns``; never when seen after it (the clock stepped back)."""
+        return seen_ns is not None and 0 <= now_ns - seen_ns <= timeout_s * SECOND
+
     def on_pose(self, message: PoseWithCovarianceStamped, now_ns: int) -> bool:
         """Keep the vehicle's pose; False (and one log line) when the message is dropped."""
         pose = message.pose.pose
@@ -155,16 +202,18 @@ class ModulatorCore:
         if not all(math.isfinite(v) for v in values):
             self._drop("pose", "NaN or infinite values")
             return False
-        if not self._frame_ok("pose", message.header.frame_id):
+        stamp = stamp_ns(message.header.stamp)
+        if not (self._frame_ok("pose", message.header.frame_id) and self._stamp_ok("pose", stamp, now_ns)):
             return False
         q = pose.orientation
         yaw = math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
-        self.pose = _Stamped(((pose.position.x, pose.position.y), yaw), now_ns)
+        self.pose = _Stamped(((pose.position.x, pose.position.y), yaw), self._measured(stamp, now_ns))
         return True
 
     def on_plan(self, message: Path, now_ns: int) -> bool:
         """Keep nav2's planned path as an (M, 2) array; False when dropped."""
-        if not self._frame_ok("plan", message.header.frame_id):
+        stamp = stamp_ns(message.header.stamp)
+        if not (self._frame_ok("plan", message.header.frame_id) and self._stamp_ok("plan", stamp, now_ns)):
             return False
         points = np.array([(p.pose.position.x, p.pose.position.y) for p in message.poses], dtype=float).reshape(-1, 2)
         if not np.all(np.isfinite(points)):
@@ -173,7 +222,7 @@ class ModulatorCore:
         if len(points) < 2 or not np.any(np.diff(points, axis=0)):
             self._drop("plan", f"a path needs two distinct points, got {len(points)} point(s)")
             return False
-        self.plan = _Stamped(points, now_ns)
+        self.plan = _Stamped(points, self._measured(stamp, now_ns))
         return True
 
     def on_detections(self, message: Detection3DArray, now_ns: int) -> bool:
@@ -181,26 +230,31 @@ class ModulatorCore:
 
         False when the message, or every detection in it, was dropped or is not a pedestrian.
         """
-        if not self._frame_ok("detections", message.header.frame_id):
-            return False
         array_stamp = stamp_ns(message.header.stamp)
+        if not (self._frame_ok("detections", message.header.frame_id) and self._stamp_ok("detections", array_stamp, now_ns)):
+            return False
         dropped = self.dropped["detections"]
         by_stamp: dict[int, list[tuple[str, float, float]]] = {}
         for detection in message.detections:
             observation = self._observation(detection)
-            if observation is not None:
-                own_stamp = stamp_ns(detection.header.stamp) or array_stamp or now_ns
-                by_stamp.setdefault(own_stamp, []).append(observation)
+            own_stamp = stamp_ns(detection.header.stamp) or array_stamp
+            if observation is not None and self._stamp_ok("detections", own_stamp, now_ns):
+                by_stamp.setdefault(self._measured(own_stamp, now_ns), []).append(observation)
         for measured_ns, observations in by_stamp.items():
-            self.tracker.update(observations, measured_ns, now_ns)
+            self.tracker.update(observations, measured_ns, self._measured(measured_ns, now_ns))
         if self.dropped["detections"] == dropped:  # a clean report: who is missing from it may be gone
             self.tracker.forget(now_ns)
-        return bool(by_stamp) or not message.detections
+        reported = bool(by_stamp) or not message.detections
+        if reported:
+            self.perception_seen_ns = self._measured(array_stamp, now_ns)
+        return reported
 
     def on_people(self, message: People, now_ns: int) -> bool:
         """Update the tracks from people_msgs/People, whose velocities are used as they are; False when all are dropped."""
-        if not self._frame_ok("people", message.header.frame_id):
+        stamp = stamp_ns(message.header.stamp)
+        if not (self._frame_ok("people", message.header.frame_id) and self._stamp_ok("people", stamp, now_ns)):
             return False
+        measured = self._measured(stamp, now_ns)
         observations, velocities = [], []
         for person in message.people:
             values = (person.position.x, person.position.y, person.velocity.x, person.velocity.y)
@@ -210,10 +264,13 @@ class ModulatorCore:
             observations.append((person.name, person.position.x, person.position.y))
             velocities.append((person.velocity.x, person.velocity.y))
         if observations:
-            self.tracker.update(observations, stamp_ns(message.header.stamp) or now_ns, now_ns, velocities)
+            self.tracker.update(observations, measured, measured, velocities)
         if len(observations) == len(message.people):  # a clean report: who is missing from it may be gone
             self.tracker.forget(now_ns)
-        return bool(observations) or not message.people
+        reported = bool(observations) or not message.people
+        if reported:
+            self.perception_seen_ns = measured
+        return reported
 
     def _observation(self, detection: Detection3D) -> tuple[str, float, float] | None:
         """``(id, x, y)`` of a pedestrian detection, or None for another class or a malformed one."""
@@ -228,16 +285,21 @@ class ModulatorCore:
             return None
         return detection.id, position.x, position.y
 
-    def on_cmd_vel(self, command: Twist) -> Twist | None:
-        """nav2's command modulated by the current decision and capped by the envelope; None (dropped) when it is not finite."""
+    def on_cmd_vel(self, command: Twist, now_ns: int) -> Twist | None:
+        """nav2's command (taken at ``now_ns``) modulated by the current decision and capped by the envelope; the zero
+        Twist while an input is missing (``stopped``); None (dropped) when it is not finite."""
         if not is_finite_twist(command):
             self._drop("cmd_vel", "NaN or infinite values")
             return None
         self.nav2, self._nav2_since_decision = command, True
+        self.nav2_seen_ns, self._silence_stopped = now_ns, False
         return self._command(command)
 
     def _command(self, command: Twist) -> Twist:
         """``command`` under the held decision, remembered as the pod's commanded speed."""
+        if self.current.stopped is not None:  # blind: no motion at all, reversing included
+            self.commanded_speed = 0.0
+            return Twist()
         envelope = self.current.envelope
         multiplier = 1.0 if envelope is not None and envelope.clears else self.current.speed_multiplier
         cap = math.inf if envelope is None or envelope.cap_mps is None else envelope.cap_mps
@@ -256,17 +318,37 @@ class ModulatorCore:
             slow = self.controller.config.slow_multiplier
             record = DecisionRecord(now_ns, SLOW, slow, ERROR, False)
         envelope = self._guarded_envelope(now_ns, record.speed_multiplier)
-        self.current = replace(record, envelope=envelope, errors=self.errors, dropped=self.dropped.total())
-        self.held = self._held() if envelope.state in STOPPING else None
+        nav2_silent = not self._fresh(self.nav2_seen_ns, self.config["cmd_vel_timeout"], now_ns)
+        self.current = replace(record, envelope=envelope, errors=self.errors, dropped=self.dropped.total(), stamp_rejected=self.stamp_rejected,
+                               stopped=self._missing_input(now_ns), nav2_silent=nav2_silent)
+        self.held = self._held()
         self._nav2_since_decision = False
         return self.current
 
+    def _missing_input(self, now_ns: int) -> str | None:
+        """The input whose absence stops the pod (see the invariants), else None."""
+        reason, _ = self._scene(now_ns)
+        if reason is not None:
+            return reason
+        if not self._fresh(self.perception_seen_ns, self.config["perception_timeout"], now_ns):
+            return NO_PERCEPTION if self.perception_seen_ns is None else PERCEPTION_TIMEOUT
+        return None
+
     def _held(self) -> Twist | None:
-        """What a brake or a stop publishes: nav2's latest command capped, if it came since the previous
-        decision, else the zero Twist; None while nav2 reverses (that passes unchanged, as nav2 sends it)."""
+        """What a decision publishes itself. A brake or a stop of the envelope, and a missing input while nav2 speaks:
+        nav2's latest command under the decision, if it came since the previous decision, else the zero Twist; None
+        while nav2 reverses (that passes unchanged, as nav2 sends it). nav2 silent: the zero Twist once."""
+        braking = self.current.envelope.state in STOPPING
+        if self.current.nav2_silent and not braking:
+            if self._silence_stopped:
+                return None
+            self._silence_stopped = True
+            return self._command(Twist())
+        if not (braking or self.current.stopped):
+            return None
         if not self._nav2_since_decision:
             return self._command(Twist())
-        return None if self.nav2.linear.x < 0 else self._command(self.nav2)
+        return None if self.nav2.linear.x < 0 and not self.current.stopped else self._command(self.nav2)
 
     def _no_game(self, now_ns: int, reason: str, **known: Any) -> DecisionRecord:
         return DecisionRecord(now_ns, FAST, 1.0, reason, False, **known)
@@ -276,13 +358,13 @@ class ModulatorCore:
         cfg = self.config
         if self.pose is None:
             return NO_POSE, {}
-        if now_ns - self.pose.seen_ns > cfg["pose_timeout"] * SECOND:
+        if not self._fresh(self.pose.seen_ns, cfg["pose_timeout"], now_ns):
             return POSE_TIMEOUT, {}
         vehicle_xy, vehicle_yaw = self.pose.value
         known = {"vehicle_xy": vehicle_xy, "vehicle_yaw": vehicle_yaw}
         if self.plan is None:
             return NO_PLAN, known
-        if cfg["plan_timeout"] is not None and now_ns - self.plan.seen_ns > cfg["plan_timeout"] * SECOND:
+        if not self._fresh(self.plan.seen_ns, cfg["plan_timeout"], now_ns):
             return PLAN_TIMEOUT, known
         return None, known
 

@@ -9,19 +9,29 @@ or stops publishes the capped command itself first (the core's ``held``), before
 
 Safety invariants (the core's, see :mod:`vehicle_io.core`): the published linear speed is never
 larger in magnitude than nav2's command and never above the envelope's cap, a stop is the zero
-Twist, else angular is untouched, reversing passes through; no callback ever lets an exception
-escape into the transport's loop: a failure is logged and counted.
+Twist, else angular is untouched, reversing passes through; a missing or stale input, or nav2
+silent, is a stop; no callback ever lets an exception escape into the transport's loop: a failure
+is logged and counted.
+
+The decision tick is scheduled on the monotonic clock (a wall clock stepped back or forward does
+not stop or rush it); the messages' stamps and the recording keep the node's ROS (wall) clock.
+A :class:`TickWatchdog` thread watches the tick: no tick for ``watchdog_timeout`` and, every
+``update_period`` until the tick runs again, it publishes the zero Twist and an ERROR on
+``/diagnostics``, and every nav2 command meanwhile is answered with the zero Twist: a decision
+that stopped coming never goes on driving the pod.
 """
 
 from __future__ import annotations
 
 import logging
+import threading
+import time
 from collections.abc import Callable
 from typing import Any, Protocol
 
 from vehicle_io.core import DecisionRecord, ModulatorCore
 from vehicle_io.messages import Detection3DArray, DiagnosticArray, GameInfo, Marker, Path, People, PoseWithCovarianceStamped, String, Twist
-from vehicle_io.outputs import conflict_marker, diagnostics, game_info, status
+from vehicle_io.outputs import conflict_marker, diagnostics, game_info, stalled_tick, status
 from vehicle_io.recording import McapRecorder
 
 log = logging.getLogger("vehicle_io")
@@ -35,9 +45,60 @@ class Transport(Protocol):
     def publisher(self, topic: str, message_type: type) -> Callable[[Any], None]: ...
     def subscribe(self, topic: str, message_type: type, callback: Callable[[Any], None]) -> None: ...
     def now_ns(self) -> int: ...
-    def spin(self, period_s: float, on_tick: Callable[[int], None], until_ns: int | None = None) -> None: ...
+    def spin(self, period_s: float, on_tick: Callable[[int], None], duration_s: float | None = None) -> None: ...
     def stop(self) -> None: ...
     def close(self) -> None: ...
+
+
+class TickWatchdog:
+    """Watches a periodic tick from its own thread, on the monotonic clock.
+
+    Invariant: once ``beat`` has not been called for ``timeout_s``, ``stalled`` is True and
+    ``on_stall(stalled_s)`` is called every ``poll_s`` until the next ``beat``; each such stretch
+    counts once in ``stalls`` and is logged once.
+    """
+
+    def __init__(self, timeout_s: float, poll_s: float, on_stall: Callable[[float], None]) -> None:
+        self.timeout_ns = int(timeout_s * 1e9)
+        self.poll_s = poll_s
+        self.on_stall = on_stall
+        self.stalls = 0
+        self.stalled = False
+        self._last_ns = time.monotonic_ns()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def beat(self) -> None:
+        """The tick ran."""
+        self._last_ns = time.monotonic_ns()
+        if self.stalled:
+            self.stalled = False
+            log.warning("decision tick running again")
+
+    def start(self) -> None:
+        self._stop.clear()
+        self._last_ns = time.monotonic_ns()
+        self._thread = threading.Thread(target=self._watch, name="tick-watchdog", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+
+    def _watch(self) -> None:
+        while not self._stop.wait(self.poll_s):
+            late_ns = time.monotonic_ns() - self._last_ns
+            if late_ns <= self.timeout_ns:
+                continue
+            if not self.stalled:
+                self.stalled = True
+                self.stalls += 1
+                log.error("decision tick stalled for %.2f s: publishing the zero Twist until it runs again", late_ns * 1e-9)
+            try:
+                self.on_stall(late_ns * 1e-9)
+            except Exception as exc:  # noqa: BLE001 -- the watchdog must outlive a failing publisher
+                log.error("watchdog failed to publish the stop: %s: %s", type(exc).__name__, exc)
 
 
 OUTPUTS = {"cmd_vel_out": Twist, "game_info": GameInfo, "marker": Marker, "status": String, "diagnostics": DiagnosticArray}
@@ -62,7 +123,8 @@ class ChickenSpeedModulator:
             self._subscribe("people", People, self.core.on_people)
         else:
             self._subscribe("detections", Detection3DArray, self.core.on_detections)
-        self._subscribe("cmd_vel", Twist, lambda message, _now: self._forward(message))
+        self._subscribe("cmd_vel", Twist, self._forward)
+        self.watchdog = TickWatchdog(self.config["watchdog_timeout"], self.config["update_period"], self._on_stall)
 
     def _subscribe(self, key: str, message_type: type, handler: Callable[[Any, int], Any]) -> None:
         topic = self.config["topics"][key]
@@ -89,14 +151,21 @@ class ChickenSpeedModulator:
         self._publishers[key](message)
         self._guarded(f"record a {key} message", self._record, self.config["topics"][key], message, now_ns)
 
-    def _forward(self, command: Twist) -> None:
-        modulated = self.core.on_cmd_vel(command)
-        if modulated is not None:
-            self._publish("cmd_vel_out", modulated, self.transport.now_ns())
+    def _forward(self, command: Twist, now_ns: int) -> None:
+        modulated = self.core.on_cmd_vel(command, now_ns)
+        if modulated is not None:  # the decision is stale while the tick stalls: a stop
+            self._publish("cmd_vel_out", Twist() if self.watchdog.stalled else modulated, self.transport.now_ns())
+
+    def _on_stall(self, stalled_s: float) -> None:
+        """The watchdog's report of a stalled tick (its thread): the zero Twist, then an ERROR diagnostic."""
+        now = self.transport.now_ns()
+        self._publish("cmd_vel_out", Twist(), now)
+        self._publish("diagnostics", stalled_tick(now, stalled_s, self.watchdog.stalls), now)
 
     def on_tick(self, now_ns: int) -> DecisionRecord:
         """Decide for the next period; publish a brake's or a stop's command, then GameInfo, the Marker,
         the status and the diagnostics."""
+        self.watchdog.beat()
         record = self.core.decide(now_ns)
         frame = self.config["map_frame"]
         lifetime = int(2 * self.config["update_period"] * 1e9)
@@ -106,16 +175,19 @@ class ChickenSpeedModulator:
             "game_info": lambda: game_info(record, frame),
             "marker": lambda: conflict_marker(record, frame, lifetime),
             "status": lambda: status(record),
-            "diagnostics": lambda: diagnostics(record),
+            "diagnostics": lambda: diagnostics(record, self.watchdog.stalls),
         }
         for key, build in outputs.items():  # each on its own: one failing output does not hide the others
             self._guarded(f"publish {key}", lambda: self._publish(key, build(), now_ns))
         return record
 
     def run(self, duration_s: float | None = None) -> None:
-        """Spin until ``duration_s`` has passed (None: until :meth:`stop` or Ctrl-C)."""
-        until = None if duration_s is None else self.transport.now_ns() + int(duration_s * 1e9)
-        self.transport.spin(self.config["update_period"], self.on_tick, until)
+        """Spin until ``duration_s`` has passed (None: until :meth:`stop` or Ctrl-C), the watchdog watching."""
+        self.watchdog.start()
+        try:
+            self.transport.spin(self.config["update_period"], self.on_tick, duration_s)
+        finally:
+            self.watchdog.stop()
 
     def stop(self) -> None:
         self.transport.stop()

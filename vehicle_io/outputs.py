@@ -6,7 +6,9 @@ no game, so no probabilities) it is ``-1`` for the box counts and NaN for the pr
 envelope's. Why no game was played, the error and drop counts and the envelope's verdict, which
 GameInfo has no field for, go on the status topic as ``std_msgs/String`` holding the
 :class:`~vehicle_io.core.DecisionRecord` as JSON. The envelope's verdict also goes out as ROS's
-standard ``diagnostic_msgs/DiagnosticArray`` (one status, level by state: :data:`LEVELS`).
+standard ``diagnostic_msgs/DiagnosticArray``: the envelope's status first (level by state:
+:data:`LEVELS`), then the inputs' (ERROR while a missing or stale input stops the pod) and the
+decision tick's (its stall count; the watchdog publishes it as ERROR while the tick stalls).
 """
 
 from __future__ import annotations
@@ -88,6 +90,8 @@ LEVELS = {
 }
 """Diagnostic level of each envelope state."""
 DIAGNOSTIC_NAME = "chicken_speed_modulator: safety envelope"
+INPUTS_NAME = "chicken_speed_modulator: inputs"
+TICK_NAME = "chicken_speed_modulator: decision tick"
 HARDWARE_ID = "chicken_speed_modulator"
 
 
@@ -102,9 +106,23 @@ def _text(value: object) -> str:
     return str(value)
 
 
-def diagnostics(record: DecisionRecord) -> DiagnosticArray:
-    """The envelope's verdict of ``record`` as one DiagnosticStatus: its message, and every field as a key-value."""
+def diagnostics(record: DecisionRecord, stalls: int = 0) -> DiagnosticArray:
+    """The envelope's verdict of ``record`` (its message, every field as a key-value), the inputs' state, and the
+    tick's ``stalls`` so far."""
     verdict = record.envelope
     values = [KeyValue(key, _text(value)) for key, value in asdict(verdict).items() if key != "message"]
-    status = DiagnosticStatus(level=LEVELS[verdict.state], name=DIAGNOSTIC_NAME, message=verdict.message, hardware_id=HARDWARE_ID, values=values)
-    return DiagnosticArray(header=Header(stamp(record.stamp_ns), ""), status=[status])
+    envelope = DiagnosticStatus(level=LEVELS[verdict.state], name=DIAGNOSTIC_NAME, message=verdict.message, hardware_id=HARDWARE_ID, values=values)
+    inputs = DiagnosticStatus(
+        level=DiagnosticStatus.OK if record.stopped is None else DiagnosticStatus.ERROR, name=INPUTS_NAME, hardware_id=HARDWARE_ID,
+        message="inputs fresh" if record.stopped is None else f"stopped: {record.stopped}",
+        values=[KeyValue(key, _text(getattr(record, key))) for key in ("stopped", "nav2_silent", "stamp_rejected", "dropped")])
+    tick = DiagnosticStatus(level=DiagnosticStatus.OK, name=TICK_NAME, message="running", hardware_id=HARDWARE_ID, values=[KeyValue("stalls", str(stalls))])
+    return DiagnosticArray(header=Header(stamp(record.stamp_ns), ""), status=[envelope, inputs, tick])
+
+
+def stalled_tick(now_ns: int, stalled_s: float, stalls: int) -> DiagnosticArray:
+    """The watchdog's report: the decision tick has not run for ``stalled_s``."""
+    message = f"decision tick stalled for {stalled_s:.2f} s: publishing the zero Twist"
+    status = DiagnosticStatus(level=DiagnosticStatus.ERROR, name=TICK_NAME, message=message, hardware_id=HARDWARE_ID,
+                              values=[KeyValue("stalled_s", f"{stalled_s:.3f}"), KeyValue("stalls", str(stalls))])
+    return DiagnosticArray(header=Header(stamp(now_ns), ""), status=[status])

@@ -16,9 +16,15 @@ pedestrian_source: detections   # or people: take positions and velocities from 
 map_frame: map
 update_period: 0.5        # s between decisions; each holds until the next
 pedestrian_timeout: 1.0   # s; an older track: no game (FAST)
-perception_timeout: 1.0   # s; the envelope treats a track unseen this long as still there, grown by FAST x its age
-pose_timeout: 1.0         # s; an older pose counts as no pose
-plan_timeout: null        # s, or null: nav2 publishes a plan only when it replans
+perception_timeout: 1.0   # s; no pedestrian message (an empty one counts) this long: the node stops the pod;
+                          # and the envelope treats a track unseen this long as still there, grown by FAST x its age
+pose_timeout: 1.0         # s; an older pose counts as no pose: the node stops the pod
+plan_timeout: 5.0         # s; an older plan: the node stops the pod (nav2's default behaviour tree replans at 1 Hz)
+cmd_vel_timeout: 0.5      # s without nav2's cmd_vel: the zero Twist once, then nothing, as twist_mux and nav2's velocity smoother
+stamp_tolerance:          # s a header stamp may differ from the node's clock; beyond it a message is dropped and counted
+  future: 0.2             # clock skew between machines
+  past: 1.0               # detector and localisation latency
+watchdog_timeout: 1.5     # s without a decision tick: the watchdog publishes the zero Twist and an ERROR on /diagnostics
 velocity_smoothing: 0.5   # weight of the newest velocity estimate per track (1 = raw)
 track_gate: 1.0           # m; a detection without an id continues the nearest anonymous track this close
 pedestrian_classes: []    # e.g. ["person"]; empty: every detection is a pedestrian

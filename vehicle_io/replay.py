@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -102,7 +103,7 @@ def replay(path: str | Path, seed: int | None = None, progress: bool = False) ->
             elif key == "cmd_vel_out":
                 last_output = message.decode()
             elif key == "cmd_vel":
-                replayed_command = core.on_cmd_vel(message.decode())
+                replayed_command = core.on_cmd_vel(message.decode(), message.log_time_ns)
                 if replayed_command is not None:
                     report.commands += 1
                     report.identical_commands += replayed_command == last_output
@@ -126,9 +127,13 @@ def replay(path: str | Path, seed: int | None = None, progress: bool = False) ->
 
 
 def _settings(recorded: dict[str, Any]) -> dict[str, Any]:
-    """The recorded settings over the defaults; a recording from before the envelope ran without one."""
+    """The recorded settings over the defaults; a recording from before the envelope ran without one, one from
+    when a plan never expired (``plan_timeout: null``) with an infinite one."""
     before_envelope = {} if "safety" in recorded else {"safety": "none"}
-    return merge(merge(default_config(), before_envelope), recorded)
+    config = merge(merge(default_config(), before_envelope), recorded)
+    if config["plan_timeout"] is None:
+        config["plan_timeout"] = math.inf
+    return config
 
 
 def _compare(report: ReplayReport, recorded: dict[str, Any], core: ModulatorCore) -> None:

@@ -18,15 +18,20 @@ class Track:
     stamp_ns: int
     """When the latest position was measured (the detection's stamp, or its arrival if unstamped)."""
     seen_ns: int
-    """When the latest detection arrived (the node's clock): what the timeout is measured against."""
+    """When the latest detection was measured or arrived, whichever is earlier (the node's clock): what the timeouts
+    are measured against."""
 
 
 class PedestrianTracker:
     """Velocity per track id from successive positions, exponentially smoothed (or as given).
 
     Detections without an id continue the nearest anonymous track within ``gate`` metres, else
-    start a new one. A detection stamped no later than its track's last one is ignored (it
-    carries no new motion).
+    start a new one.
+
+    Invariant: every detection taken refreshes its track (``seen_ns``): the pedestrian is there.
+    One stamped no later than its track's last (out of order, or after one stamped ahead of the
+    clock) changes nothing else: it carries no newer position or motion. So one bad stamp cannot
+    make a pedestrian who keeps being detected look gone.
     """
 
     def __init__(self, smoothing: float, gate: float, forget_after_ns: int) -> None:
@@ -54,8 +59,8 @@ class PedestrianTracker:
         self.forget(seen_ns)
 
     def fresh(self, now_ns: int, timeout_ns: int) -> dict[str, Track]:
-        """Tracks whose latest detection arrived at most ``timeout_ns`` before ``now_ns``."""
-        return {key: track for key, track in self.tracks.items() if now_ns - track.seen_ns <= timeout_ns}
+        """Tracks seen at most ``timeout_ns`` before ``now_ns`` (none seen after it: the clock stepped back)."""
+        return {key: track for key, track in self.tracks.items() if 0 <= now_ns - track.seen_ns <= timeout_ns}
 
     def _observe(self, key: str, position: tuple[float, float], stamp_ns: int, seen_ns: int) -> None:
         track = self.tracks.get(key)
@@ -63,7 +68,8 @@ class PedestrianTracker:
             self.tracks[key] = Track(position, None, stamp_ns, seen_ns)
             return
         dt = (stamp_ns - track.stamp_ns) * 1e-9
-        if dt <= 0:
+        if dt <= 0:  # an older measurement: no motion to take, but the pedestrian is still there
+            track.seen_ns = max(track.seen_ns, seen_ns)
             return
         measured = ((position[0] - track.position[0]) / dt, (position[1] - track.position[1]) / dt)
         if track.velocity is None:

@@ -6,7 +6,8 @@ volatile, keep last 10), so it talks to nodes on ``rmw_cyclonedds_cpp``. The dom
 ``ROS_DOMAIN_ID`` (0 when unset), as in ROS 2; ``CYCLONEDDS_URI`` is read by Cyclone itself.
 
 Everything runs on the calling thread: :meth:`spin` waits on one WaitSet for data or the next
-timer tick, so callbacks never run concurrently (as in rclpy's single-threaded executor).
+timer tick, so callbacks never run concurrently (as in rclpy's single-threaded executor). Ticks
+are scheduled on the monotonic clock; ``now_ns`` (stamps, the node's clock) is the wall clock.
 """
 
 from __future__ import annotations
@@ -118,30 +119,33 @@ class CycloneTransport:
                 if len(samples) < TAKE_BATCH:
                     break
 
-    def spin(self, period_s: float, on_tick: Callable[[int], None], until_ns: int | None = None) -> None:
-        """Deliver messages and call ``on_tick(now_ns)`` every ``period_s`` until ``until_ns`` or :meth:`stop`.
+    def spin(self, period_s: float, on_tick: Callable[[int], None], duration_s: float | None = None) -> None:
+        """Deliver messages and call ``on_tick(now_ns)`` every ``period_s`` for ``duration_s`` (None: until :meth:`stop`).
 
-        Ticks are scheduled on a fixed grid from the start (no drift); a tick more than one
-        period late is skipped rather than run twice.
+        Ticks are scheduled on a fixed grid of the monotonic clock from the start (no drift, and
+        a step of the wall clock neither stops nor rushes them); a tick more than one period late
+        is skipped rather than run twice. ``now_ns`` handed to ``on_tick`` is the wall clock.
         """
         period_ns = int(period_s * 1e9)
-        next_tick = self.now_ns() + period_ns
+        start = time.monotonic_ns()
+        next_tick = start + period_ns
+        until = None if duration_s is None else start + int(duration_s * 1e9)
         self._stopped = False
         while not self._stopped:
-            deadline = next_tick if until_ns is None else min(next_tick, until_ns)
-            remaining = deadline - self.now_ns()
+            deadline = next_tick if until is None else min(next_tick, until)
+            remaining = deadline - time.monotonic_ns()
             if remaining > 0:
                 # Not wait_until: in cyclonedds 11.0.1 it hands Cyclone a one-pointer buffer for the list of
                 # triggered conditions, which overflows (a segfault) when several readers have data at once.
                 self._waitset.wait(remaining)
             self._dispatch()
-            now = self.now_ns()
+            now = time.monotonic_ns()
             if now >= next_tick:
-                on_tick(now)
+                on_tick(self.now_ns())
                 next_tick += period_ns
                 if next_tick <= now:
                     next_tick = now + period_ns - (now - next_tick) % period_ns
-            if until_ns is not None and now >= until_ns:
+            if until is not None and now >= until:
                 break
 
     def stop(self) -> None:

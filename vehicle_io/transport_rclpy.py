@@ -44,10 +44,14 @@ class RclpyTransport:
     def now_ns() -> int:
         return time.time_ns()
 
-    def spin(self, period_s: float, on_tick: Callable[[int], None], until_ns: int | None = None) -> None:
-        self.node.create_timer(period_s, lambda: on_tick(self.now_ns()))
+    def spin(self, period_s: float, on_tick: Callable[[int], None], duration_s: float | None = None) -> None:
+        from rclpy.clock import Clock, ClockType
+
+        # the tick on the steady clock, as the Cyclone transport's: a step of the wall clock must not stop it
+        self.node.create_timer(period_s, lambda: on_tick(self.now_ns()), clock=Clock(clock_type=ClockType.STEADY_TIME))
+        until = None if duration_s is None else time.monotonic() + duration_s
         self._stopped = False
-        while self._rclpy.ok() and not self._stopped and (until_ns is None or self.now_ns() < until_ns):
+        while self._rclpy.ok() and not self._stopped and (until is None or time.monotonic() < until):
             self._rclpy.spin_once(self.node, timeout_sec=0.1)
 
     def stop(self) -> None:
