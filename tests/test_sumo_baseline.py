@@ -65,3 +65,21 @@ def test_compressed_outputs_hold_the_same_run(tmp_path):
     with gzip.open(tmp_path / "packed" / "tripinfo.xml.gz", "rt") as handle:
         assert [t.attrib for t in ET.fromstring(handle.read()).iter("tripinfo")] == \
                [t.attrib for t in ET.parse(tmp_path / "plain" / "tripinfo.xml").getroot().iter("tripinfo")]
+
+
+def test_writing_the_cars_still_waiting_to_enter_changes_no_traffic(tmp_path):
+    """--tripinfo-output.write-undeparted only adds rows (depart -1) at the end: the same trips and contacts without it."""
+    scenario = load_scenario(SCENARIOS / "crosswalk.toml").with_overrides(
+        duration_s=120.0, **{"vehicles.per_hour": 3000.0, "pedestrians.per_hour": 5000.0})
+    simulate(scenario, "sumo-default", "assertive", tmp_path / "runner", progress=False, decisions=False)
+    routes, net = tmp_path / "runner" / "routes.rou.xml", resolve_net(scenario["net"])
+    command = sumo_command(net, routes, tmp_path / "without", scenario, gui=False)
+    at = command.index("--tripinfo-output.write-undeparted")
+    (tmp_path / "without").mkdir()
+    subprocess.run(command[:at] + command[at + 2:], check=True, capture_output=True, env=backend.environment(), timeout=300)
+    trips = elements(tmp_path / "runner" / "tripinfo.xml", "tripinfo")
+    waiting = [trip for trip in trips if trip["depart"] == "-1"]
+    assert len(waiting) > 10  # the option wrote something here
+    assert [trip for trip in trips if trip["depart"] != "-1"] == elements(tmp_path / "without" / "tripinfo.xml", "tripinfo")
+    for file, tag in (("tripinfo.xml", "personinfo"), ("collisions.xml", "collision")):
+        assert elements(tmp_path / "runner" / file, tag) == elements(tmp_path / "without" / file, tag)

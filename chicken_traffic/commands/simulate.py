@@ -12,8 +12,9 @@ from chicken_traffic.sumo.scenario import PEDESTRIAN_POLICIES, VEHICLE_POLICIES
 EXIT_INTERRUPTED = 130
 """Ctrl-C or SIGTERM (a scheduler's kill) stopped the run: the outputs so far are written, marked incomplete."""
 
-SUMMARY_KEYS = ["sim_seconds", "wall_seconds", "vehicles_completed", "pedestrians_completed", "vehicle_mean_delay_s",
-                "pedestrian_mean_delay_s", "interactions", "games_played", "near_misses", "collisions"]
+SUMMARY_KEYS = ["sim_seconds", "wall_seconds", "vehicles_completed", "vehicles_unfinished", "vehicles_undeparted",
+                "pedestrians_completed", "pedestrians_unfinished", "vehicle_mean_delay_s", "pedestrian_mean_delay_s",
+                "interactions", "games_played", "near_misses", "collisions"]
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

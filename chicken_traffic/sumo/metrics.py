@@ -37,7 +37,8 @@ INTERACTION_COLUMNS = [
 ]
 DECISION_BATCH_ROWS = 20_000
 """Decision rows kept before they are written (an interrupted run writes them too; a killed one loses them)."""
-AGENT_COLUMNS = ["agent_id", "kind", "completed", "depart_s", "duration_s", "delay_s"]
+AGENT_COLUMNS = ["agent_id", "kind", "state", "completed", "depart_s", "duration_s", "delay_s"]
+"""``state``: one of :data:`AGENT_STATES`; ``depart_s`` empty for a vehicle that never entered."""
 
 
 def open_text(path: Path, mode: str = "r"):
@@ -293,31 +294,49 @@ def _text(value: float) -> str:
     return "" if value != value else f"{value:.4f}"
 
 
-def agent_delays(tripinfo: Path, agents_csv: Path) -> dict[str, Any]:
-    """Per-agent delay from SUMO's tripinfo (``timeLoss`` + ``departDelay``: time lost against
-    free flow, waiting to enter included), written to ``agents_csv``; returns the summary figures.
+AGENT_STATES = ("completed", "unfinished", "undeparted")
+"""An agent at the end of a run: arrived; on its way; or (a vehicle) still waiting to enter the net."""
 
-    Unfinished trips (written by ``--tripinfo-output.write-unfinished``) count with the delay they
-    had so far: a frozen vehicle's delay is not hidden by its never arriving.
+
+def agent_delays(tripinfo: Path, agents_csv: Path) -> dict[str, Any]:
+    """Per-agent delay (s) from SUMO's tripinfo, written to ``agents_csv``; returns the summary figures.
+
+    Every agent whose departure time came within the run counts, with the delay it had so far:
+
+    - a vehicle: ``timeLoss + departDelay``, time lost against free flow plus time waited to enter
+      (``--tripinfo-output.write-unfinished`` writes those on their way with their losses so far;
+      ``--tripinfo-output.write-undeparted`` those still waiting to enter, ``depart="-1"`` and
+      ``departDelay`` the wait so far);
+    - a person: its walks' ``timeLoss``; SUMO 1.28 writes ``timeLoss="0.00"`` for a walk not yet ended,
+      so such a walk counts its ``waitingTime`` (time stood still), a lower bound: on ended walks of an
+      overloaded crossing timeLoss exceeded it by 0.35 to 2.35 s. SUMO also writes the people it has
+      loaded whose departure time has not come, with ``depart="-1"`` and no walk: they are left out
+      (it inserts walkers on their step whatever the crowd: there is no waiting to enter).
     """
     rows = []
     if tripinfo.exists():
         try:
             with open_text(tripinfo) as handle:
                 root = ET.parse(handle).getroot()
-        except (ET.ParseError, EOFError, gzip.BadGzipFile):  # cut short by an interrupted run: what was written counts
+        except (ET.ParseError, EOFError, gzip.BadGzipFile):  # cut short by a killed run: what was written counts
             root = ET.Element("tripinfos")
         for trip in root.iter("tripinfo"):
-            rows.append({"agent_id": trip.get("id"), "kind": "vehicle", "completed": int(float(trip.get("arrival", "-1")) >= 0),
-                         "depart_s": float(trip.get("depart")), "duration_s": float(trip.get("duration")),
+            departed = float(trip.get("depart")) >= 0
+            state = "completed" if float(trip.get("arrival", "-1")) >= 0 else "unfinished" if departed else "undeparted"
+            rows.append({"agent_id": trip.get("id"), "kind": "vehicle", "state": state, "completed": int(state == "completed"),
+                         "depart_s": float(trip.get("depart")) if departed else None, "duration_s": float(trip.get("duration")),
                          "delay_s": float(trip.get("timeLoss")) + max(float(trip.get("departDelay", "0")), 0.0)})
         for person in root.iter("personinfo"):
             walks = person.findall("walk")
-            completed = bool(walks) and all(float(w.get("arrival", "-1")) >= 0 for w in walks)
-            rows.append({"agent_id": person.get("id"), "kind": "pedestrian", "completed": int(completed),
-                         "depart_s": float(person.get("depart")),
-                         "duration_s": sum(float(w.get("duration", "0")) for w in walks),
-                         "delay_s": sum(float(w.get("timeLoss", "0")) for w in walks) + max(float(person.get("departDelay", "0") or 0), 0.0)})
+            if float(person.get("depart")) < 0:
+                continue
+            ended = [float(w.get("arrival", "-1")) >= 0 for w in walks]
+            lost = [float(w.get("timeLoss", "0")) if done else max(float(w.get("timeLoss", "0")), float(w.get("waitingTime", "0")))
+                    for w, done in zip(walks, ended)]
+            completed = bool(walks) and all(ended)
+            rows.append({"agent_id": person.get("id"), "kind": "pedestrian", "state": "completed" if completed else "unfinished",
+                         "completed": int(completed), "depart_s": float(person.get("depart")),
+                         "duration_s": sum(float(w.get("duration", "0")) for w in walks), "delay_s": sum(lost)})
     with open_text(agents_csv, "w") as handle:
         writer = csv.DictWriter(handle, AGENT_COLUMNS)
         writer.writeheader()
@@ -327,9 +346,11 @@ def agent_delays(tripinfo: Path, agents_csv: Path) -> dict[str, Any]:
         delays = [r["delay_s"] for r in rows if r["kind"] == kind]
         return round(float(np.mean(delays)), 3) if delays else None
 
+    count = lambda kind, state: sum(r["kind"] == kind and r["state"] == state for r in rows)
     return {
-        "vehicles_completed": sum(r["completed"] for r in rows if r["kind"] == "vehicle"),
-        "pedestrians_completed": sum(r["completed"] for r in rows if r["kind"] == "pedestrian"),
+        "vehicles_completed": count("vehicle", "completed"), "vehicles_unfinished": count("vehicle", "unfinished"),
+        "vehicles_undeparted": count("vehicle", "undeparted"),
+        "pedestrians_completed": count("pedestrian", "completed"), "pedestrians_unfinished": count("pedestrian", "unfinished"),
         "vehicle_mean_delay_s": mean_delay("vehicle"),
         "pedestrian_mean_delay_s": mean_delay("pedestrian"),
     }

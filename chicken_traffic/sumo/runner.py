@@ -72,7 +72,8 @@ def sumo_command(net: Path, routes: Path, out_dir: Path, scenario: Scenario, gui
         "--collision.mingap-factor", "0", "--collision-output", name("collisions.xml"),
         "--pedestrian.striping.dawdling", "0", "--time-to-teleport", "-1", "--no-step-log", "true",
         "--no-warnings", "true", "--tripinfo-output", name("tripinfo.xml"),
-        "--tripinfo-output.write-unfinished", "true", "--ignore-route-errors", "true",
+        "--tripinfo-output.write-unfinished", "true", "--tripinfo-output.write-undeparted", "true",
+        "--ignore-route-errors", "true",
         *(["--start", "--quit-on-end"] if gui else []),
     ]
 
