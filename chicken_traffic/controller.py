@@ -22,16 +22,15 @@ a modulated speed is never faster than the command it modulates.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 import numpy as np
 
-from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.errors import ChickenInputError, checked_number, shown
 from chicken_traffic.geometry import first_conflict
-from chicken_traffic.solver import X, Y, Solution, solve, solve_many
+from chicken_traffic.solver import VALUE_LIMIT, X, Y, Solution, solve, solve_many
 
 FAST, SLOW = "FAST", "SLOW"
 
@@ -39,6 +38,18 @@ COORDINATE_LIMIT = 1e7
 """Largest coordinate magnitude accepted, in metres (keeps squared distances finite)."""
 VELOCITY_LIMIT = 1e3
 """Largest pedestrian speed accepted, in m/s."""
+RESOLUTION = 1e-6
+"""Smallest box (m) and speed (m/s) accepted: box counts and times of distances up to the
+coordinate limit stay below 1e13, exact in a float and far inside an int64."""
+MAX_BOXES_LIMIT = 20000
+"""Largest ``max_boxes``: the horizon of the decision module and of the fit's states."""
+SETTING_RANGES = {
+    "u_crash": (0.0, VALUE_LIMIT, "s"), "pedestrian_u_crash": (0.0, VALUE_LIMIT, "s"), "u_time": (0.0, VALUE_LIMIT, "s"),
+    "vehicle_fast_speed": (RESOLUTION, VELOCITY_LIMIT, "m/s"), "pedestrian_fast_speed": (RESOLUTION, VELOCITY_LIMIT, "m/s"),
+    "vehicle_box": (RESOLUTION, COORDINATE_LIMIT, "m"), "pedestrian_box": (RESOLUTION, COORDINATE_LIMIT, "m"),
+    "pass_time": (0.0, COORDINATE_LIMIT / RESOLUTION, "s"), "slow_multiplier": (0.0, 1.0, ""),
+}
+"""``(low, high, unit)`` of each numeric setting: ``low`` excluded for 0, included otherwise."""
 
 # Why no game is played, or that one is: Decision.reason
 PLAYED = "game"
@@ -83,21 +94,16 @@ class ControllerConfig:
     """Seed of the numpy Generator the actions are drawn with."""
 
     def __post_init__(self) -> None:
-        for name in ("u_crash", "u_time", "vehicle_fast_speed", "pedestrian_fast_speed", "vehicle_box", "pedestrian_box"):
-            _require_positive(name, getattr(self, name))
-        for name in ("pedestrian_u_crash", "pass_time"):
-            if getattr(self, name) is not None:
-                _require_positive(name, getattr(self, name))
-        if not (isinstance(self.slow_multiplier, (int, float)) and 0 < self.slow_multiplier <= 1):
-            raise ChickenInputError(f"slow_multiplier must be in (0, 1], got {self.slow_multiplier!r}")
-        if not (isinstance(self.min_pedestrian_speed, (int, float)) and 0 <= self.min_pedestrian_speed < math.inf):
-            raise ChickenInputError(f"min_pedestrian_speed must be >= 0 and finite, got {self.min_pedestrian_speed!r}")
-        if isinstance(self.max_boxes, bool) or not isinstance(self.max_boxes, int) or not 3 <= self.max_boxes <= 20000:
-            raise ChickenInputError(f"max_boxes must be an integer in [3, 20000], got {self.max_boxes!r}")
+        for name, (low, high, unit) in SETTING_RANGES.items():
+            if getattr(self, name) is not None or name not in ("pedestrian_u_crash", "pass_time"):
+                checked_number(name, getattr(self, name), low, high, low_inclusive=low > 0, unit=unit)
+        checked_number("min_pedestrian_speed", self.min_pedestrian_speed, 0.0, VELOCITY_LIMIT, low_inclusive=True, unit="m/s")
+        if isinstance(self.max_boxes, bool) or not isinstance(self.max_boxes, int) or not 3 <= self.max_boxes <= MAX_BOXES_LIMIT:
+            raise ChickenInputError(f"max_boxes must be an integer in [3, {MAX_BOXES_LIMIT}], got {shown(self.max_boxes)}")
         if self.role not in ("vehicle", "pedestrian"):
-            raise ChickenInputError(f"role must be 'vehicle' or 'pedestrian', got {self.role!r}")
+            raise ChickenInputError(f"role must be 'vehicle' or 'pedestrian', got {shown(self.role)}")
         if self.seed is not None and (isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0):
-            raise ChickenInputError(f"seed must be a non-negative integer or None, got {self.seed!r}")
+            raise ChickenInputError(f"seed must be a non-negative integer or None, got {shown(self.seed)}")
 
     @property
     def effective_pass_time(self) -> float:
@@ -110,11 +116,6 @@ class ControllerConfig:
         """``(pedestrian, vehicle)``: the order of the game's players (Y, X)."""
         pedestrian = self.u_crash if self.pedestrian_u_crash is None else self.pedestrian_u_crash
         return (float(pedestrian), float(self.u_crash))
-
-
-def _require_positive(name: str, value: Any) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
-        raise ChickenInputError(f"{name} must be a number > 0 and finite, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -424,6 +425,8 @@ class ChickenController:
         ``pedestrians``: ``[(position, velocity), ...]``. Most urgent = earliest vehicle arrival
         at its conflict point; ``pedestrian_index`` says which was chosen (None: no game).
         """
+        if not isinstance(pedestrians, (Sequence, np.ndarray)) or isinstance(pedestrians, str):
+            raise ChickenInputError(f"pedestrians must be a list of (position, velocity) pairs, got {shown(pedestrians)}")
         if len(pedestrians) == 0:
             return Decision.no_game(NO_CONFLICT)
         try:
@@ -492,5 +495,5 @@ def body_pass_time(
     """
     for name, value in (("vehicle_length", vehicle_length), ("vehicle_width", vehicle_width), ("pedestrian_size", pedestrian_size),
                         ("vehicle_fast_speed", vehicle_fast_speed), ("pedestrian_fast_speed", pedestrian_fast_speed)):
-        _require_positive(name, value)
+        checked_number(name, value, 0.0, COORDINATE_LIMIT)
     return ((vehicle_length + pedestrian_size) / vehicle_fast_speed + (vehicle_width + pedestrian_size) / pedestrian_fast_speed) / 2

@@ -20,20 +20,19 @@ from typing import Any
 
 import numpy as np
 
-from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.errors import ChickenInputError, checked_number, shown
 
 DISTRIBUTIONS = ("lognormal", "choice")
 PENALTY_LIMIT = 1e7
-"""The largest penalty (s) accepted: beyond it the game is the same as at it."""
+"""The largest penalty (s) accepted in a scenario or a distribution."""
+WEIGHT_LIMIT = 1e300
+"""Largest weight of a choice: weights up to it sum to a finite total."""
 
 Penalty = float | dict[str, Any]
 
 
 def _positive(name: str, value: Any) -> float:
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-    if not ok or not 0 < value <= PENALTY_LIMIT:
-        raise ChickenInputError(f"{name} must be a number in (0, {PENALTY_LIMIT:g}], got {value!r}")
-    return float(value)
+    return checked_number(name, value, 0.0, PENALTY_LIMIT)
 
 
 def parse_penalty(name: str, value: Any) -> Penalty:
@@ -51,19 +50,19 @@ def parse_penalty(name: str, value: Any) -> Penalty:
     if kind == "lognormal":
         if "median" not in value or "sigma" not in value:
             raise ChickenInputError(f"{name}: a lognormal distribution needs median and sigma")
-        sigma = value["sigma"]
-        if isinstance(sigma, bool) or not isinstance(sigma, (int, float)) or not 0 <= sigma <= 10:
-            raise ChickenInputError(f"{name}: sigma must be a number in [0, 10] (of the natural log), got {sigma!r}")
-        return {"distribution": kind, "median": _positive(f"{name}: median", value["median"]), "sigma": float(sigma)}
+        sigma = checked_number(f"{name}: sigma", value["sigma"], 0.0, 10.0, low_inclusive=True, unit="(of the natural log)")
+        return {"distribution": kind, "median": _positive(f"{name}: median", value["median"]), "sigma": sigma}
     values = value.get("values")
     if not isinstance(values, list) or not values:
         raise ChickenInputError(f"{name}: a choice distribution needs a non-empty list of values, got {values!r}")
     values = [_positive(f"{name}: values[{i}]", v) for i, v in enumerate(values)]
     weights = value.get("weights", [1.0] * len(values))
-    if not (isinstance(weights, list) and len(weights) == len(values) and all(
-            isinstance(w, (int, float)) and not isinstance(w, bool) and math.isfinite(w) and w >= 0 for w in weights) and sum(weights) > 0):
-        raise ChickenInputError(f"{name}: weights must be {len(values)} numbers >= 0 with a positive sum, got {weights!r}")
-    return {"distribution": kind, "values": values, "weights": [float(w) for w in weights]}
+    if not (isinstance(weights, list) and len(weights) == len(values)):
+        raise ChickenInputError(f"{name}: weights must be {len(values)} numbers (one per value), got {shown(weights)}")
+    weights = [checked_number(f"{name}: weights[{i}]", w, 0.0, WEIGHT_LIMIT, low_inclusive=True) for i, w in enumerate(weights)]
+    if not sum(weights) > 0:
+        raise ChickenInputError(f"{name}: weights must have a positive sum, got {weights!r}")
+    return {"distribution": kind, "values": values, "weights": weights}
 
 
 def is_distribution(penalty: Penalty) -> bool:

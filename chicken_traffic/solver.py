@@ -30,7 +30,7 @@ Y's yield probabilities, not X's own.
 
 from __future__ import annotations
 
-import math
+import os
 from collections import OrderedDict
 from dataclasses import dataclass
 from functools import cached_property
@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.errors import ChickenInputError, checked_number, shown
 
 Y, X = 0, 1
 """Index of each player in the last axis of :attr:`Solution.yield_prob` and :attr:`Solution.value`."""
@@ -47,6 +47,18 @@ _CACHE_ENTRIES = 8
 STACK_CELLS = 16_384
 """Cells per row of a stack of games solved together (:func:`solve_many`)."""
 
+
+VALUE_LIMIT = 1e300
+"""Largest crash penalty and ``u_time`` accepted. The recursion takes differences of differences of
+values as large as the penalty plus ``size * u_time``; below 1e300 they stay finite (floats end at
+1.8e308), and the tables match a 300-digit recursion (tests/test_solver.py)."""
+
+DENSE_BYTES = 32
+"""Bytes per state of the full tables :attr:`Solution.yield_prob` and :attr:`Solution.value` together
+(two (size, size, 2) float arrays); :meth:`Solution.save` writes both."""
+BAND_GAME_BYTES, BAND_ROW_BYTES = 232, 64
+"""Peak bytes per game and row, and per row, of solving games on the band (measured with tracemalloc:
+224 to 227 per game and row for 16 to 200 games, 275 for one)."""
 
 BAND = 1
 """Half-width of the band ``|y - x| <= BAND`` around the diagonal where the game is played; off it
@@ -79,12 +91,14 @@ class Solution:
 
     @cached_property
     def yield_prob(self) -> np.ndarray:
+        require_dense_memory(self.size, tables=1)
         off_band = np.zeros((self.size, self.size, 2))
         off_band[:2], off_band[:, :2] = np.nan, np.nan
         return _with_band(off_band, self.band_prob)
 
     @cached_property
     def value(self) -> np.ndarray:
+        require_dense_memory(self.size, tables=1)
         return _with_band(own_boxes_values(self.size, self.u_time), self.band_value)
 
     def at(self, y: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -110,7 +124,8 @@ class Solution:
 
     def save(self, path: str | Path) -> None:
         """Write the whole table to an ``.npz`` file (keys ``u_crash``, ``u_time``, ``yield_prob``,
-        ``value``) that :meth:`load` reads back."""
+        ``value``) that :meth:`load` reads back; see :func:`check_save`."""
+        path = check_save(path, self.size)
         np.savez_compressed(
             path,
             u_crash=np.array(self.u_crash),
@@ -132,6 +147,50 @@ class Solution:
         except (OSError, KeyError, ValueError) as exc:
             raise ChickenInputError(f"{path}: not a solution table saved by Solution.save ({exc})") from None
         return cls((u_crash[0], u_crash[1]), u_time, *(_band_of(table) for table in tables))
+
+
+def check_save(path: str | Path, size: int) -> Path:
+    """``path`` if a table of ``size`` can be saved there, checked before anything is solved: its name
+    ends in ``.npz`` (numpy would append ``.npz`` to any other name, so ``t.txt`` would be written as
+    ``t.txt.npz``, and ``np.load`` users look for ``.npz``) and the full tables fit in memory."""
+    path = Path(path)
+    if path.suffix.lower() != ".npz":
+        raise ChickenInputError(f"{path}: a solution table is a numpy .npz archive; the file name must end in .npz")
+    require_dense_memory(size, tables=2)
+    return path
+
+
+def available_memory() -> int | None:
+    """Bytes the operating system can still give a process (Linux ``MemAvailable``, else the free
+    physical pages); None where it does not say."""
+    try:
+        with open("/proc/meminfo") as handle:
+            for line in handle:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def _require_memory(size: int, needed: int, what: str, largest: int) -> None:
+    """An error naming ``size``, the bytes ``what`` needs and the largest size that fits, when
+    ``needed`` exceeds the memory available."""
+    available = available_memory()
+    if available is not None and needed > available:
+        raise ChickenInputError(
+            f"size {size}: {needed / 1e9:.3g} GB for {what}, more than the {available / 1e9:.3g} GB of memory available; "
+            f"allowed here: size 3 to {max(largest(available), 3)}")
+
+
+def require_dense_memory(size: int, tables: int = 2) -> None:
+    """Raise :class:`ChickenInputError` if ``tables`` full (size, size, 2) tables do not fit in memory."""
+    per_state = DENSE_BYTES // 2 * tables
+    _require_memory(size, per_state * size * size, f"the full table{'s' if tables > 1 else ''} ({per_state} bytes per state)",
+                    lambda available: int((available / per_state) ** 0.5))
 
 
 def _band_cells(size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -158,13 +217,7 @@ def _band_of(table: np.ndarray) -> np.ndarray:
 
 
 def _check_positive(name: str, value: float) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ChickenInputError(f"{name} must be a number > 0 and finite, got {value!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise ChickenInputError(f"{name} must be > 0 and finite, got {value!r}")
-    return value
+    return checked_number(name, value, 0.0, VALUE_LIMIT)
 
 
 def _penalty_pair(u_crash: float | tuple[float, float]) -> tuple[float, float]:
@@ -217,7 +270,8 @@ def select_equilibrium(
     slow_slow = (y_gain_vs_slow >= 0) & (x_gain_vs_slow >= 0)
     fast_fast = (y_gain_vs_fast <= 0) & (x_gain_vs_fast <= 0)
     slow_fast = (y_gain_vs_fast >= 0) & (x_gain_vs_slow <= 0)
-    mixed = (y_gain_vs_slow * y_gain_vs_fast < 0) & (x_gain_vs_slow * x_gain_vs_fast < 0)
+    # signs compared, not products: a product of two gains of a huge penalty overflows, of tiny ones underflows to 0
+    mixed = (np.sign(y_gain_vs_slow) * np.sign(y_gain_vs_fast) < 0) & (np.sign(x_gain_vs_slow) * np.sign(x_gain_vs_fast) < 0)
     with np.errstate(divide="ignore", invalid="ignore"):  # candidates of games with no mixed equilibrium are discarded
         p_mixed = x_gain_vs_fast / (x_gain_vs_fast - x_gain_vs_slow)
         q_mixed = y_gain_vs_fast / (y_gain_vs_fast - y_gain_vs_slow)
@@ -238,19 +292,30 @@ def play_stage(
     """``(p, q, V_Y, V_X)`` of many stage games, the entries ``a`` (Y's) and ``b`` (X's) values of the
     successor states, ``[a_Y][a_X]`` with index 0 = SLOW: the equilibrium of
     :func:`select_equilibrium` and its expected payoffs ``[p, 1-p] @ M @ [q, 1-q] - u_time``. The
-    ``-u_time`` every entry carries moves no equilibrium, so it is paid once at the end."""
-    y_slow, y_fast, x_slow, x_fast = a00 - a10, a01 - a11, b00 - b01, b10 - b11
-    p, q = select_equilibrium(y_slow, y_fast, x_slow, x_fast)
-    # expanded around the (FAST, FAST) entry
-    value_y = a11 + p * y_fast + q * (a10 - a11 + p * (y_slow - y_fast)) - u_time
-    value_x = b11 + p * (b01 - b11) + q * (x_fast + p * (x_slow - x_fast)) - u_time
+    ``-u_time`` every entry carries moves no equilibrium, so it is paid once at the end.
+
+    The payoffs are the four entries weighted by their probabilities, so a pure profile takes its entry
+    exactly: a form expanded around one entry, ``a11 + p (a01 - a11) + ...``, cancels a crash
+    entry's penalty against itself and loses the time costs beside a large penalty (at 1e300 a value
+    of -1.5 came out -1.0)."""
+    p, q = select_equilibrium(a00 - a10, a01 - a11, b00 - b01, b10 - b11)
+    weights = (p * q, p * (1 - q), (1 - p) * q, (1 - p) * (1 - q))
+    value_y = sum(w * a for w, a in zip(weights, (a00, a01, a10, a11))) - u_time
+    value_x = sum(w * b for w, b in zip(weights, (b00, b01, b10, b11))) - u_time
     return p, q, value_y, value_x
 
 
 def _check_size(size: int) -> int:
     if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 3:
-        raise ChickenInputError(f"size must be an integer >= 3, got {size!r}")
+        raise ChickenInputError(f"size must be an integer >= 3, got {shown(size)}")
     return int(size)
+
+
+def require_band_memory(size: int, games: int = 1) -> None:
+    """Raise :class:`ChickenInputError` if solving ``games`` games of ``size`` does not fit in memory."""
+    per_row = BAND_GAME_BYTES * games + BAND_ROW_BYTES
+    _require_memory(size, size * per_row, f"solving {games} game{'s' if games > 1 else ''} ({per_row} bytes per row)",
+                    lambda available: int(available // per_row))
 
 
 def own_boxes_values(size: int, u_time: float) -> np.ndarray:
@@ -265,6 +330,7 @@ def _solve_stacked(penalties: np.ndarray, size: int, u_time: float) -> list[Solu
     """Solve K games, ``penalties`` a (K, 2) array of (Y, X) crash penalties, in stacks of about
     :data:`STACK_CELLS` band cells a row: enough games per numpy call to pay its overhead once for
     many, few enough that a row of the stack stays in the processor's cache."""
+    require_band_memory(size, len(penalties))
     games = max(1, STACK_CELLS // (2 * BAND + 3))
     return [table for start in range(0, len(penalties), games) for table in _solve_band(penalties[start:start + games], size, u_time)]
 
@@ -365,18 +431,19 @@ def _at_size(solution: Solution, size: int) -> Solution:
 
 
 def _penalty_pairs(u_crash: object) -> np.ndarray:
-    """K penalties (symmetric games) or K (Y, X) pairs as a (K, 2) array, each finite and > 0."""
+    """K penalties (symmetric games) or K (Y, X) pairs as a (K, 2) array, each in (0, VALUE_LIMIT]."""
     try:
         pairs = np.asarray(u_crash, dtype=float)
     except (TypeError, ValueError, OverflowError):
-        raise ChickenInputError("u_crash must be a sequence of penalties or of (Y, X) pairs of numbers > 0") from None
+        raise ChickenInputError(f"u_crash must be a sequence of penalties or of (Y, X) pairs, each a number in (0, {VALUE_LIMIT:g}], "
+                                f"got {shown(u_crash)}") from None
     if pairs.ndim == 1:
         pairs = np.stack([pairs, pairs], axis=1)
     if pairs.ndim != 2 or pairs.shape[1] != 2:
         raise ChickenInputError(f"u_crash must be a sequence of K penalties or a (K, 2) array of (Y, X) pairs, got shape {pairs.shape}")
-    bad = np.flatnonzero(~(np.isfinite(pairs) & (pairs > 0)).all(axis=1))
+    bad = np.flatnonzero(~((pairs > 0) & (pairs <= VALUE_LIMIT)).all(axis=1))
     if len(bad):
-        raise ChickenInputError(f"u_crash[{bad[0]}] must be > 0 and finite, got {pairs[bad[0]].tolist()}")
+        raise ChickenInputError(f"u_crash[{bad[0]}] must be in (0, {VALUE_LIMIT:g}], got {pairs[bad[0]].tolist()}")
     return pairs
 
 

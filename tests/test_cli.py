@@ -213,3 +213,44 @@ def test_each_optional_module_comes_with_the_extra_named_for_it():
 def test_solve_out_creates_its_directory(capsys, tmp_path):
     code, _, _ = run_cli(capsys, "solve", "--u-crash", "3", "--size", "5", "--out", str(tmp_path / "results" / "t.npz"))
     assert code == 0 and Solution.load(tmp_path / "results" / "t.npz").yield_prob[2, 2, 0] == pytest.approx(5 / 11)
+
+
+def one_error_line(capsys, *argv: str) -> str:
+    """The one stderr line of a refused command (exit code 2, nothing else on stderr)."""
+    try:
+        code = main(list(argv))
+    except SystemExit as exit_:  # argparse's own checks
+        code = exit_.code
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.splitlines()) == 1 and "Traceback" not in err, err
+    return err
+
+
+@pytest.mark.parametrize(
+    "argv, named",
+    [
+        (["solve", "--u-crash", "1.7e308"], r"u_crash must be a number in \(0, 1e\+300\], got 1.7e\+308"),
+        (["solve", "--u-crash", "3", "1e400"], r"u_crash\[1\] \(player X\) must be a number in \(0, 1e\+300\], got inf"),
+        (["solve", "--u-time", "1e301"], r"u_time must be a number in \(0, 1e\+300\], got 1e\+301"),
+        (["solve", "--size", "1000000000000"], r"size 1000000000000: 2\.96e\+05 GB for solving 1 game .*; allowed here: size 3 to \d+$"),
+        (["decide", "--vehicle", "0,0", "--path", "0,0", "10,0", "--pedestrian", "2,-4", "--velocity", "0,0.4",
+          "--set", "vehicle_box=1e-300"], r"vehicle_box must be a number in \[1e-06, 1e\+07\] m, got 1e-300"),
+        (["decide", "--vehicle", "0,0", "--path", "0,0", "10,0", "--pedestrian", "2,-4", "--velocity", "0,0.4",
+          "--u-crash", "1.7e308"], r"u_crash must be a number in \(0, 1e\+300\] s, got 1.7e\+308"),
+    ],
+)
+def test_numbers_out_of_range_are_one_line_naming_value_and_range(capsys, argv, named):
+    assert re.search(named, one_error_line(capsys, *argv).strip())
+
+
+def test_solve_out_takes_only_an_npz_name(capsys, tmp_path):
+    err = one_error_line(capsys, "solve", "--size", "5", "--out", str(tmp_path / "t.txt"))
+    assert f"{tmp_path / 't.txt'}: a solution table is a numpy .npz archive; the file name must end in .npz" in err
+    assert not list(tmp_path.iterdir())  # neither t.txt nor numpy's t.txt.npz
+
+
+def test_solve_out_too_large_for_memory_is_refused_before_the_solve(capsys, tmp_path):
+    """Solving 1e7 rows takes minutes; the refusal comes at once, from the bytes the saved table needs."""
+    err = one_error_line(capsys, "solve", "--size", "10000000", "--out", str(tmp_path / "t.npz"))
+    assert re.search(r"size 10000000: 3\.2e\+06 GB for the full tables \(32 bytes per state\), .*allowed here: size 3 to \d+$", err.strip())
+    assert not list(tmp_path.iterdir())

@@ -262,3 +262,43 @@ def test_body_pass_time_is_half_the_two_occupancy_windows():
     assert body_pass_time(4.5, 1.8, 0.48, 13.89, 1.3) == pytest.approx(expected)
     with pytest.raises(ChickenInputError, match="vehicle_fast_speed"):
         body_pass_time(4.5, 1.8, 0.48, 0.0, 1.3)
+
+
+@pytest.mark.parametrize(
+    "setting, message",
+    [
+        ({"u_crash": 10**400}, r"u_crash must be a number in \(0, 1e\+300\] s, got 10000"),
+        ({"u_crash": 1.7e308}, r"u_crash must be a number in \(0, 1e\+300\] s, got 1.7e\+308"),
+        ({"pedestrian_u_crash": math.inf}, r"pedestrian_u_crash must be a number in \(0, 1e\+300\] s, got inf"),
+        ({"vehicle_box": 1e-300}, r"vehicle_box must be a number in \[1e-06, 1e\+07\] m, got 1e-300"),
+        ({"pedestrian_box": 10**400}, r"pedestrian_box must be a number in \[1e-06, 1e\+07\] m"),
+        ({"vehicle_fast_speed": 1e-300}, r"vehicle_fast_speed must be a number in \[1e-06, 1000\] m/s"),
+        ({"u_time": True}, r"u_time must be a number in \(0, 1e\+300\] s, got True"),
+        ({"min_pedestrian_speed": 10**400}, r"min_pedestrian_speed must be a number in \[0, 1000\] m/s"),
+        ({"max_boxes": 10**400}, r"max_boxes must be an integer in \[3, 20000\], got 1000"),
+    ],
+)
+def test_numbers_outside_their_range_are_refused_naming_it(setting, message):
+    with pytest.raises(ChickenInputError, match=message):
+        ChickenController(**setting)
+
+
+def test_the_smallest_boxes_still_count_exactly():
+    """At the smallest box, 1 um, the largest distance decided, 1e7 m, is 1e13 boxes: an exact int64
+    (1e-300 m boxes made it -9223372036854775808 and played a game)."""
+    controller = ChickenController(vehicle_box=1e-6, pedestrian_box=1e-6, vehicle_fast_speed=0.4, pedestrian_fast_speed=0.4)
+    decision = controller.decide_distances([1e7, 0.5], [1e7, 0.5])
+    assert decision.vehicle_boxes.tolist() == [10**13, 500_000] and decision.reason.tolist() == ["beyond-horizon", "beyond-horizon"]
+
+
+@pytest.mark.parametrize("pedestrians", [None, 5, "ab"])
+def test_decide_many_refuses_what_is_not_a_list_of_pedestrians(pedestrians):
+    with pytest.raises(ChickenInputError, match="pedestrians must be a list of \\(position, velocity\\) pairs, got"):
+        ChickenController().decide_many((0.0, 0.0), STRAIGHT, pedestrians)
+
+
+def test_decide_many_takes_an_array_of_pedestrians_as_a_list():
+    pedestrians = [((2.0, -2.0), (0.0, 0.4)), ((2.0, -4.0), (0.0, 0.4))]  # the second is the interesting one
+    from_list = ChickenController(seed=0).decide_many((0.0, 0.0), STRAIGHT, pedestrians)
+    assert from_list.pedestrian_index == 1
+    assert ChickenController(seed=0).decide_many((0.0, 0.0), STRAIGHT, np.array(pedestrians)) == from_list

@@ -237,3 +237,121 @@ def test_load_refuses_tables_of_the_wrong_shape(tmp_path):
              yield_prob=np.zeros((5, 4, 2)), value=np.zeros((5, 4, 2)))
     with pytest.raises(ChickenInputError, match="bad.npz.*shape"):
         Solution.load(tmp_path / "bad.npz")
+
+
+def decimal_diagonal(u_crash: tuple[float, float], size: int, u_time: float, digits: int) -> tuple[np.ndarray, np.ndarray]:
+    """A second method for extreme numbers: the band recursion in ``digits``-digit decimals, written
+    from the module docstring (terminal cells, own boxes off the band, the selection order), so that
+    no float rounds, overflows or underflows. Returns the diagonal's (P(SLOW), value) pairs, n = 2 .. size-1."""
+    from decimal import Decimal, localcontext
+
+    with localcontext() as context:
+        context.prec = digits
+        c_y, c_x, t = Decimal(u_crash[0]), Decimal(u_crash[1]), Decimal(u_time)
+        band: dict[tuple[int, int], tuple[Decimal, Decimal]] = {}
+
+        def value(y: int, x: int) -> tuple[Decimal, Decimal]:
+            if (y, x) in ((0, 0), (1, 1)):
+                return -c_y, -c_x
+            if y < 2 or x < 2 or abs(y - x) >= 2:  # passed, or off the band: each pays its own boxes at FAST
+                return -t * y / 2, -t * x / 2
+            return band[y, x]
+
+        probs, values = [], []
+        for y in range(2, size):
+            for x in range(max(2, y - 1), min(size, y + 2)):
+                a = [[value(y - 1 - i, x - 1 - j)[0] - t for j in (0, 1)] for i in (0, 1)]
+                b = [[value(y - 1 - i, x - 1 - j)[1] - t for j in (0, 1)] for i in (0, 1)]
+                y_slow, y_fast, x_slow, x_fast = a[0][0] - a[1][0], a[0][1] - a[1][1], b[0][0] - b[0][1], b[1][0] - b[1][1]
+                if y_slow >= 0 and x_slow >= 0:
+                    p, q = Decimal(1), Decimal(1)
+                elif y_fast <= 0 and x_fast <= 0:
+                    p, q = Decimal(0), Decimal(0)
+                elif y_slow * y_fast < 0 and x_slow * x_fast < 0:
+                    p, q = x_fast / (x_fast - x_slow), y_fast / (y_fast - y_slow)
+                elif y_fast >= 0 and x_slow <= 0:
+                    p, q = Decimal(1), Decimal(0)
+                else:
+                    p, q = Decimal(0), Decimal(1)
+                row, col = (p, 1 - p), (q, 1 - q)
+                band[y, x] = tuple(sum(row[i] * col[j] * m[i][j] for i in (0, 1) for j in (0, 1)) for m in (a, b))
+                if x == y:
+                    probs.append((float(p), float(q)))
+                    values.append(tuple(float(v) for v in band[y, x]))
+    return np.array(probs), np.array(values)
+
+
+@pytest.mark.parametrize(
+    "u_crash, u_time, size",
+    [
+        ((1e300, 1e300), 1.0, 40),  # the largest penalty allowed
+        ((1e300, 3.0), 1.0, 40),
+        ((3.0, 1e300), 1.0, 40),
+        ((1e300, 1e-300), 1.0, 40),  # a crash entry beside time costs 1e300 times smaller
+        ((3e-300, 3e-300), 1e-300, 40),  # gains near 1e-300: products of two underflow
+        ((1e300, 1e300), 1e300, 40),  # the largest u_time
+        ((1e3, 1e3), 1.0, 200),  # far states, yield probabilities below 1e-14
+    ],
+)
+def test_extreme_penalties_and_time_costs_match_a_high_precision_recursion(u_crash, u_time, size):
+    probs, values = decimal_diagonal(u_crash, size, u_time, digits=700)
+    solved_probs, solved_values = solve_table(u_crash, size, u_time).diagonal()
+    np.testing.assert_allclose(solved_probs[2:], probs, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(solved_values[2:], values, rtol=1e-12, atol=0)
+
+
+def test_the_decimal_recursion_is_the_paper_game():
+    """The second method itself against MODEL.md's numbers, so that the test above compares with the game."""
+    probs, _ = decimal_diagonal((100.0, 100.0), 12, 1.0, digits=40)
+    np.testing.assert_allclose(probs[:, 0], MODEL_MD_P100, atol=5e-5)
+
+
+@pytest.mark.parametrize(
+    "kwargs, named",
+    [
+        ({"u_crash": 1.7e308}, r"u_crash must be a number in \(0, 1e\+300\], got 1.7e\+308"),
+        ({"u_crash": 10**400}, r"u_crash must be a number in \(0, 1e\+300\], got 10000"),
+        ({"u_crash": (3.0, 10**400)}, r"u_crash\[1\] \(player X\) must be a number in \(0, 1e\+300\]"),
+        ({"u_time": 1e301}, r"u_time must be a number in \(0, 1e\+300\], got 1e\+301"),
+        ({"u_time": True}, r"u_time must be a number"),
+    ],
+)
+def test_numbers_beyond_the_range_the_recursion_keeps_finite_are_refused(kwargs, named):
+    with pytest.raises(ChickenInputError, match=named):
+        solve(**{"u_crash": 100.0, "size": 10, **kwargs})
+
+
+@pytest.mark.parametrize("u_crash", [[3.0, 10**400], [3.0, 1.7e308], [[3.0, 1e301]]])
+def test_solve_many_refuses_penalties_beyond_the_range(u_crash):
+    with pytest.raises(ChickenInputError, match=r"u_crash.*\(0, 1e\+300\]"):
+        solve_many(u_crash, size=5)
+
+
+def test_a_solve_larger_than_memory_is_refused_naming_the_bytes_and_the_largest_size():
+    # 296 bytes per row for one game (232 per game and row + 64): 1e12 rows are 2.96e14 bytes
+    with pytest.raises(ChickenInputError, match=r"^size 1000000000000: 2\.96e\+05 GB for solving 1 game \(296 bytes per row\), "
+                       r"more than the .* GB of memory available; allowed here: size 3 to \d+$"):
+        solve(3.0, size=10**12)
+    with pytest.raises(ChickenInputError, match=r"size 1000000000: 2\.38e\+03 GB for solving 10 games \(2384 bytes per row\)"):
+        solve_many(np.arange(1.0, 11.0), size=10**9)
+
+
+def test_full_tables_larger_than_memory_are_refused_before_they_are_built(tmp_path):
+    size = 10**7  # a band of zeros that costs nothing: broadcast, never allocated
+    band = np.broadcast_to(np.zeros(1), (size, 3, 2))
+    table = Solution((3.0, 3.0), 1.0, band, band)
+    assert table.diagonal()[0].shape == (size, 2)  # the band is read without the full table
+    with pytest.raises(ChickenInputError, match=r"size 10000000: 1\.6e\+06 GB for the full table \(16 bytes per state\)"):
+        table.yield_prob
+    with pytest.raises(ChickenInputError, match=r"size 10000000: 1\.6e\+06 GB for the full table \(16 bytes per state\)"):
+        table.value
+    with pytest.raises(ChickenInputError, match=r"size 10000000: 3\.2e\+06 GB for the full tables \(32 bytes per state\)"):
+        table.save(tmp_path / "t.npz")
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("name", ["t.txt", "t", "t.npz.gz"])
+def test_save_takes_only_an_npz_name_which_numpy_would_otherwise_extend(tmp_path, name):
+    with pytest.raises(ChickenInputError, match=rf"{name}: .* must end in \.npz"):
+        solve(3.0, size=5).save(tmp_path / name)
+    assert not list(tmp_path.iterdir())

@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from chicken_traffic.solver import X, Y, solve
+from chicken_traffic.solver import X, Y, check_save, solve
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -16,15 +16,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--size", type=int, default=30, help="table size N: states 0..N-1 for each player (default 30)")
     parser.add_argument("--u-time", type=float, default=1.0, help="cost of one tick (default 1)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    parser.add_argument("--out", metavar="TABLE.npz", help="also save the whole table as .npz (Solution.load reads it)")
+    parser.add_argument("--out", metavar="TABLE.npz", help="also save the whole table to this .npz file (Solution.load reads it); "
+                        "the name must end in .npz, as numpy would otherwise append it")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     u_crash = args.u_crash[0] if len(args.u_crash) == 1 else tuple(args.u_crash)
+    if args.out:  # a bad name, a table too large for memory or an unwritable directory: found before the solve
+        check_save(args.out, args.size)
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)  # as every other --out: results/... on a fresh clone
     solution = solve(u_crash, size=args.size, u_time=args.u_time)
     if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)  # as every other --out: results/... on a fresh clone
         solution.save(args.out)
     probs, values = solution.diagonal()
     rows = [
