@@ -1,6 +1,7 @@
 """The ``chicken-traffic`` command line: one subcommand per module in :mod:`chicken_traffic.commands`.
 
-Bad input of any kind ends in one line on stderr and exit code 2, never a traceback.
+Bad input of any kind ends in one line on stderr and exit code 2, never a traceback; so does a missing
+optional dependency, with the extra that installs it.
 """
 
 from __future__ import annotations
