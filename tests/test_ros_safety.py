@@ -9,7 +9,7 @@ import logging
 import math
 
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 pytest.importorskip("cyclonedds")
@@ -117,6 +117,131 @@ def test_core_never_raises_and_never_speeds_up(sequence, seed):
         else:
             message.header = header(now, frame)
             getattr(core, f"on_{kind}")(message, now)
+
+
+# -- missing inputs fail safe, property-tested --------------------------------------------------------------
+
+TOLERANCE = default_config()["stamp_tolerance"]
+skews = st.one_of(st.none(), st.integers(-2 * SECOND, SECOND // 2),  # None: unstamped
+                  st.sampled_from([int(TOLERANCE["future"] * SECOND), int(TOLERANCE["future"] * SECOND) + 1, -SECOND, -SECOND - 1,
+                                   2147483000 * SECOND - T0, -3600 * SECOND]))
+near = st.floats(-3.0, 3.0)
+
+
+@st.composite
+def timed_events(draw):
+    kind = draw(st.sampled_from(["pose", "plan", "detections", "cmd_vel", "cmd_vel", "tick", "tick"]))
+    dt = draw(st.sampled_from([0, SECOND // 10, SECOND // 2, SECOND, 2 * SECOND, 6 * SECOND]) | st.integers(0, 2 * SECOND))
+    if kind == "pose":
+        message = m.PoseWithCovarianceStamped(pose=m.PoseWithCovariance(m.Pose(m.Point(draw(near), draw(near), 0.0))))
+    elif kind == "plan":
+        message = m.Path(poses=[m.PoseStamped(pose=m.Pose(m.Point(float(i), draw(near), 0.0))) for i in range(draw(st.integers(2, 4)))])
+    elif kind == "detections":
+        message = m.Detection3DArray(detections=[m.Detection3D(bbox=m.BoundingBox3D(m.Pose(m.Point(draw(near), draw(near), 0.9))), id=i)
+                                                 for i in draw(st.lists(st.sampled_from(["", "1", "2"]), max_size=2))])
+    else:
+        message = draw(finite_twists)
+    return kind, dt, draw(skews), message
+
+
+@given(sequence=st.lists(timed_events(), max_size=40), seed=st.integers(0, 2**31 - 1), safety=st.sampled_from(["envelope", "none"]))
+@example(sequence=[  # only poses stamped in 2038: the pose never came
+    ("plan", 0, 0, m.Path(poses=[m.PoseStamped(pose=m.Pose(m.Point(float(i), 0.0, 0.0))) for i in range(2)])),
+    ("detections", 0, 0, m.Detection3DArray()),
+    ("pose", 0, 2147483000 * SECOND - T0, m.PoseWithCovarianceStamped()),
+    ("tick", 0, None, None), ("cmd_vel", 0, None, m.Twist(m.Vector3(0.2, 0.0, 0.0), m.Vector3()))], seed=0, safety="envelope")
+def test_an_input_silent_past_its_timeout_stops_the_pod(sequence, seed, safety):
+    """Whatever arrives, with whatever stamps: at a decision where the pose, the plan or perception has sent nothing
+    with a stamp within stamp_tolerance for longer than its timeout (or ever), every output until the next decision
+    is the zero Twist, the decision's own included; where nav2 has been silent for cmd_vel_timeout, the decision
+    publishes nothing or the zero Twist. Every output is within nav2's command throughout."""
+    config = default_config()
+    config["controller"]["seed"], config["safety"] = seed, safety
+    core = ModulatorCore(config)
+    timeouts = {"pose": config["pose_timeout"], "plan": config["plan_timeout"], "detections": config["perception_timeout"]}
+    arrived: dict[str, int | None] = dict.fromkeys(timeouts)  # the latest arrival of a message with an acceptable stamp
+    now, nav2_at, blind = T0, None, True  # before the first decision the pod stops
+    for kind, dt, skew, message in sequence:
+        now += dt
+        if kind == "tick":
+            core.decide(now)
+            blind = any(at is None or now - at > timeouts[key] * SECOND for key, at in arrived.items())
+            if blind:
+                assert core.current.stopped is not None and core.held in (None, m.Twist())
+            if nav2_at is None or now - nav2_at > config["cmd_vel_timeout"] * SECOND:
+                assert core.current.nav2_silent and core.held in (None, m.Twist())
+        elif kind == "cmd_vel":
+            nav2_at, published = now, core.on_cmd_vel(message, now)
+            assert_not_faster(message, published)
+            if blind:
+                assert published == m.Twist()
+        else:
+            stamp = 0 if skew is None else now + skew
+            message.header = header(stamp)
+            for detection in getattr(message, "detections", []):
+                detection.header = header(stamp)
+            getattr(core, f"on_{kind}")(message, now)
+            if skew is None or -TOLERANCE["past"] * SECOND <= skew <= TOLERANCE["future"] * SECOND:
+                arrived[kind] = now
+
+
+def test_stamps_beyond_the_tolerance_are_dropped_and_counted(caplog):
+    """stamp_tolerance (0.2 s ahead, 1 s behind by default), at its edges; a zero stamp is unstamped and taken."""
+    core = make_core()
+    future, past = int(0.2 * SECOND), SECOND
+    for offset, taken in [(future, True), (future + 1, False), (-past, True), (-past - 1, False), (-3600 * SECOND, False)]:
+        assert core.on_pose(pose(T0 + offset), T0) is taken, offset
+    assert core.on_pose(m.PoseWithCovarianceStamped(m.Header(m.Time(0, 0), "map")), T0), "unstamped: its arrival counts"
+    assert (core.stamp_rejected, core.dropped["pose"]) == (3, 3)
+    assert "dropped a pose message: stamp +0.200 s from the node's clock, allowed -1.0 to +0.2 s (stamp_tolerance)" in caplog.text
+    core.on_detections(detection(2147483000 * SECOND, 1.0, 1.0), T0)
+    assert not core.tracker.tracks and core.stamp_rejected == 4
+    assert core.decide(T0).stamp_rejected == 4 and core.current.dropped == 4
+
+
+def test_an_input_is_as_old_as_its_stamp():
+    """A pose measured 0.6 s before it arrived is 1 s old 0.4 s later (pose_timeout 1 s): stale just after."""
+    core = make_core()
+    core.on_plan(plan(T0), T0)
+    core.on_detections(nobody(T0), T0)
+    core.on_pose(pose(T0 - 6 * SECOND // 10), T0)
+    assert core.decide(T0 + 4 * SECOND // 10).stopped is None
+    core.on_detections(nobody(T0 + SECOND // 2), T0 + SECOND // 2)
+    assert core.decide(T0 + 4 * SECOND // 10 + 1).stopped == "pose-timeout"
+
+
+def test_the_clock_stepping_back_makes_every_input_stale():
+    """Inputs taken before the node's clock stepped back look as if from the future: stale, a stop, until new ones come."""
+    core = make_core()
+    core.on_pose(pose(T0), T0)
+    core.on_plan(plan(T0), T0)
+    core.on_detections(nobody(T0), T0)
+    assert core.decide(T0).stopped is None
+    back = T0 - 60 * SECOND
+    assert core.decide(back).stopped == "pose-timeout" and core.on_cmd_vel(COMMAND, back) == m.Twist()
+    for handler, message in (("on_pose", pose(back)), ("on_plan", plan(back)), ("on_detections", nobody(back))):
+        getattr(core, handler)(message, back)
+    assert core.decide(back).stopped is None and core.on_cmd_vel(COMMAND, back) == COMMAND
+
+
+def test_nav2_silence_gets_one_zero_twist_per_silence():
+    core = make_core()
+    core.on_pose(pose(T0), T0)
+    core.on_plan(plan(T0), T0)
+    core.on_detections(nobody(T0), T0)
+    assert core.on_cmd_vel(COMMAND, T0) == m.Twist(), "before the first decision: a stop"
+    core.decide(T0)
+    assert (core.held, core.current.nav2_silent) == (None, False)
+    assert core.on_cmd_vel(COMMAND, T0) == COMMAND
+    core.decide(T0 + SECOND // 2)  # cmd_vel_timeout is 0.5 s: silent after it, not at it
+    assert core.held is None and not core.current.nav2_silent
+    core.decide(T0 + SECOND // 2 + 1)
+    assert core.current.nav2_silent and core.held == m.Twist(), "the first decision after the timeout: the zero Twist"
+    core.decide(T0 + SECOND // 2 + 2)
+    assert core.held is None, "then nothing, as nav2's velocity smoother"
+    assert core.on_cmd_vel(COMMAND, T0 + SECOND) == COMMAND
+    core.decide(T0 + 2 * SECOND)
+    assert core.held == m.Twist(), "a new silence, a new zero"
 
 
 # -- the pass-through cases, the drops and the error path ---------------------------------------------
@@ -308,3 +433,26 @@ def test_malformed_people_are_dropped_with_one_log_line(caplog):
         assert not core.on_people(people, T0)
     assert len(caplog.records) == 1 and "person 'bo' has NaN" in caplog.records[0].getMessage()
     assert core.dropped["people"] == 1 and not core.tracker.tracks
+
+
+def test_the_watchdog_barks_every_poll_while_the_tick_stalls_and_counts_each_stall_once():
+    import time
+
+    from vehicle_io.node import TickWatchdog
+
+    barks: list[float] = []
+    watchdog = TickWatchdog(timeout_s=0.1, poll_s=0.02, on_stall=barks.append)
+    watchdog.start()
+    try:
+        for _ in range(10):  # a healthy tick every 0.03 s: never late
+            watchdog.beat()
+            time.sleep(0.03)
+        assert barks == [] and not watchdog.stalled
+        time.sleep(0.3)  # stalled from 0.1 s on
+        assert watchdog.stalled and watchdog.stalls == 1 and len(barks) >= 5 and all(b > 0.1 for b in barks)
+        watchdog.beat()
+        assert not watchdog.stalled
+        time.sleep(0.2)
+        assert watchdog.stalls == 2, "a second stall counts again"
+    finally:
+        watchdog.stop()
