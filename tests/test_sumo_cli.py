@@ -109,9 +109,9 @@ def test_simulate_without_decisions_writes_everything_else(tmp_path):
 
 
 def test_ctrl_c_while_the_run_is_set_up_writes_an_incomplete_summary(tmp_path):
-    """A Ctrl-C while the routes are written (a big demand: 2 x 100,000 people) stops before SUMO steps once."""
+    """A Ctrl-C while the routes are written (a million people: about 5 s) stops before SUMO steps once."""
     scenario = tmp_path / "busy.toml"
-    scenario.write_text((ROOT / "scenarios/crosswalk.toml").read_text().replace("per_hour = 200 ", "per_hour = 100000 "))
+    scenario.write_text((ROOT / "scenarios/crosswalk.toml").read_text().replace("per_hour = 200 ", "per_hour = 500000 "))
     command = [*CLI, "simulate", str(scenario), "--duration", "3600", "--out", str(tmp_path / "out")]
     returncode, err = interrupt_when_stderr_shows(command, b"sim s", settle_s=0.3)  # the bar shows before the set-up
     assert returncode == 130 and b"Traceback" not in err, err.decode()

@@ -1,5 +1,6 @@
 """Scenario files load, and bad ones fail with one error naming the key and what is allowed."""
 
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
@@ -95,3 +96,23 @@ def test_demand_is_drawn_from_the_seed_alone(tmp_path):
         texts.append([line for line in (tmp_path / f"{name}.xml").read_text().splitlines() if "<vType" not in line])
     assert texts[0] == texts[1]  # the pedestrian policy changes the walkers' type, not the traffic
     assert texts[0] != texts[2]
+
+
+def test_a_route_file_lists_every_agent_once_in_departure_order(tmp_path):
+    """The streamed writer: ids numbered in departure order, cars before people at the same time, the
+    policy's cars the ones returned, each person starting at the far end of its own route's sidewalk."""
+    scenario = load_scenario(SCENARIOS[[p.stem for p in SCENARIOS].index("crosswalk")]).with_overrides(
+        duration_s=3600.0, chicken_share=0.5, **{"pedestrians.per_hour": 3000.0, "vehicles.arrivals": "regular",
+                                                 "pedestrians.arrivals": "regular"})
+    conflicts = build_conflict_map(nets.resolve_net("crosswalk"))
+    controlled = write_routes(scenario, conflicts, tmp_path / "r.xml", pedestrian_ignores_vehicles=False)
+    agents = [e for e in ET.parse(tmp_path / "r.xml").getroot() if e.tag != "vType"]
+    # regular arrivals: 300 cars and 3,000 people an hour on each of two routes, every 12 s and 1.2 s from 0
+    assert (sum(e.tag == "trip" for e in agents), sum(e.tag == "person" for e in agents)) == (600, 6000)
+    assert [e.get("id")[1:] for e in agents] == [str(i) for i in range(len(agents))]
+    assert [(float(e.get("depart")), e.tag == "person") for e in agents] == sorted((float(e.get("depart")), e.tag == "person")
+                                                                                for e in agents)
+    assert controlled == {e.get("id") for e in agents if e.get("type") == "controlled"} and 200 < len(controlled) < 400
+    starts = {(e[0].get("from"), e.get("departPos"), e[0].get("arrivalPos")) for e in agents if e.tag == "person"}
+    # the 25.3 m sidewalks walked end to end: SC runs from its far end (0) to the crossing, CN from the crossing to 25.3
+    assert starts == {("SC", "0.00", "25.30"), ("CN", "25.30", "0.00")}

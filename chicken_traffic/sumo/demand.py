@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
 import numpy as np
 
 from chicken_traffic.errors import ChickenInputError
@@ -141,21 +143,39 @@ def _vehicle_depart_pos(conflicts: ConflictMap, route: list[str], distance: floa
     raise ChickenInputError(f"vehicles.start_distance_m = {distance:g} does not fit on edge {route[0]!r} before its conflict")
 
 
-def _far_end_pos(conflicts: ConflictMap, edge: str, crossing: str, distance: float | None = None) -> float:
-    """Position on ``edge`` at ``distance`` from ``crossing``'s nearest conflict point (None: the far end)."""
-    points = np.asarray([c.point for table in conflicts.internal.values() for c in table if c.crossing == crossing])
-    lane = conflicts.net.getEdge(edge).getLanes()[0]
-    shape = np.asarray(lane.getShape(), dtype=float)
-    cumulative = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(shape, axis=0).T))])
-    along = np.linspace(0.0, cumulative[-1], 200)
-    xy = np.stack([np.interp(along, cumulative, shape[:, i]) for i in (0, 1)], axis=1)
-    gap = np.min(np.linalg.norm(xy[:, None, :] - points[None], axis=2), axis=1)
-    scale = lane.getLength() / cumulative[-1]  # lane positions are in the lane's own length
-    if distance is None:
-        return float(along[np.argmax(gap)] * scale)
-    if not gap.min() <= distance <= gap.max():
-        raise ChickenInputError(f"pedestrians.start_distance_m = {distance:g} does not fit on edge {edge!r} (allowed here: {gap.min():.1f} to {gap.max():.1f} m)")
-    return float(along[np.argmin(np.abs(gap - distance))] * scale)
+class _FarEnds:
+    """Positions on a sidewalk edge by their distance from a crossing's nearest conflict point, the
+    edge's profile sampled once per (edge, crossing): a route file of many people reuses it."""
+
+    def __init__(self, conflicts: ConflictMap) -> None:
+        self.conflicts = conflicts
+        self._profiles: dict[tuple[str, str], tuple[np.ndarray, np.ndarray, float]] = {}
+
+    def _profile(self, edge: str, crossing: str) -> tuple[np.ndarray, np.ndarray, float]:
+        """Lane positions sampled along ``edge``, their distance from ``crossing``'s nearest conflict point
+        and the position farthest from it."""
+        if (edge, crossing) not in self._profiles:
+            conflicts = self.conflicts
+            points = np.asarray([c.point for table in conflicts.internal.values() for c in table if c.crossing == crossing])
+            lane = conflicts.net.getEdge(edge).getLanes()[0]
+            shape = np.asarray(lane.getShape(), dtype=float)
+            cumulative = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(shape, axis=0).T))])
+            along = np.linspace(0.0, cumulative[-1], 200)
+            xy = np.stack([np.interp(along, cumulative, shape[:, i]) for i in (0, 1)], axis=1)
+            gap = np.min(np.linalg.norm(xy[:, None, :] - points[None], axis=2), axis=1)
+            positions = along * lane.getLength() / cumulative[-1]  # in the lane's own length
+            self._profiles[edge, crossing] = (positions, gap, float(positions[np.argmax(gap)]))
+        return self._profiles[edge, crossing]
+
+    def position(self, edge: str, crossing: str, distance: float | None = None) -> float:
+        """Position on ``edge`` at ``distance`` from ``crossing``'s nearest conflict point (None: the far end)."""
+        positions, gap, far_end = self._profile(edge, crossing)
+        if distance is None:
+            return far_end
+        if not gap.min() <= distance <= gap.max():
+            raise ChickenInputError(f"pedestrians.start_distance_m = {distance:g} does not fit on edge {edge!r} "
+                                    f"(allowed here: {gap.min():.1f} to {gap.max():.1f} m)")
+        return float(positions[np.argmin(np.abs(gap - distance))])
 
 
 def check_routes(scenario: Scenario, conflicts: ConflictMap) -> None:
@@ -172,16 +192,23 @@ def check_routes(scenario: Scenario, conflicts: ConflictMap) -> None:
                 raise ChickenInputError(f"pedestrians.routes: a person walking {route[0]} -> {route[1]} never reaches a crossing")
 
 
+def _attributes(values: dict[str, str]) -> str:
+    return " ".join(f"{key}={quoteattr(value)}" for key, value in values.items())
+
+
 def write_routes(scenario: Scenario, conflicts: ConflictMap, path: Path, pedestrian_ignores_vehicles: bool) -> set[str]:
-    """Write the route file; returns the ids of the vehicles the policy drives."""
+    """Write the route file; returns the ids of the vehicles the policy drives.
+
+    The file is written as it is formatted, one agent a line (a million people: about 10 s, kept as
+    text in memory only a line at a time); agents are numbered in departure order.
+    """
     check_routes(scenario, conflicts)
     rng = np.random.default_rng(np.random.SeedSequence(scenario["seed"]).spawn(3)[2])
     duration = scenario["duration_s"]
     v, p = scenario["vehicles"], scenario["pedestrians"]
-    items: list[tuple[float, ET.Element]] = []
 
     drivable = _edges(conflicts, "passenger") if v["demand"] == "random" else []
-    vehicle_times = []
+    trips: list[tuple[float, str, bool]] = []  # (departure, the trip's attributes after its id, controlled)
     for route in v["routes"] if v["demand"] == "routes" else [[]]:
         for time in departures(rng, v["per_hour"], duration, v["arrivals"]):
             trip = list(route) or [str(e) for e in rng.choice(drivable, size=2, replace=False)]
@@ -191,41 +218,51 @@ def write_routes(scenario: Scenario, conflicts: ConflictMap, path: Path, pedestr
             position = _vehicle_depart_pos(conflicts, trip, v["start_distance_m"]) if route else None
             if position is not None:
                 attributes["departPos"] = f"{position:.2f}"
-            items.append((time, ET.Element("trip", attributes)))
-            vehicle_times.append(time)
+            trips.append((time, _attributes(attributes), controlled))
 
-    pedestrian_times: list[tuple[float, list[str]]] = []
+    # people as arrays (times, route, start, arrival): a million of them are a few tens of MB
+    routes: list[list[str]]
     if p["paired"]:
-        for index, time in enumerate(sorted(vehicle_times)):
-            pedestrian_times.append((time + rng.uniform(*p["start_delay_s"]), p["routes"][index % len(p["routes"])]))
+        vehicle_times = sorted(time for time, _, _ in trips)
+        times = np.array([time + rng.uniform(*p["start_delay_s"]) for time in vehicle_times])
+        routes, route_of = p["routes"], np.arange(len(vehicle_times)) % len(p["routes"])
     elif p["demand"] == "routes":
-        pedestrian_times = [(t, route) for route in p["routes"] for t in departures(rng, p["per_hour"], duration, p["arrivals"])]
+        drawn = [departures(rng, p["per_hour"], duration, p["arrivals"]) for _ in p["routes"]]
+        times, routes = np.concatenate([np.zeros(0), *drawn]), p["routes"]
+        route_of = np.repeat(np.arange(len(routes)), [len(t) for t in drawn])
     else:
         walkable = _edges(conflicts, "pedestrian")
-        pedestrian_times = [(t, [str(e) for e in rng.choice(walkable, size=2, replace=False)]) for t in departures(rng, p["per_hour"], duration, p["arrivals"])]
-    for time, route in pedestrian_times:
-        person = ET.Element("person", {"type": WALKER, "depart": f"{time:.2f}"})
-        walk = {"from": route[0], "to": route[1]}
-        if p["demand"] == "routes":  # start and end as far from the crossing as the edges allow, or as given
-            crossings = conflicts.crossings_between(*route)
-            low, high = p["start_distance_m"]
-            start = _far_end_pos(conflicts, route[0], crossings[0], rng.uniform(low, high) if high > 0 else None)
-            person.set("departPos", f"{start:.2f}")
-            walk["arrivalPos"] = f"{_far_end_pos(conflicts, route[1], crossings[-1]):.2f}"
-        else:
-            person.set("departPos", "random")
-            walk["arrivalPos"] = "random"
-        ET.SubElement(person, "walk", walk)
-        items.append((time, person))
+        times = departures(rng, p["per_hour"], duration, p["arrivals"])
+        routes = [[str(e) for e in rng.choice(walkable, size=2, replace=False)] for _ in times]
+        route_of = np.arange(len(times))
+    starts = arrivals = None
+    if p["demand"] == "routes":  # start and end as far from the crossing as the edges allow, or as given
+        ends, low, high = _FarEnds(conflicts), *p["start_distance_m"]
+        crossings = [conflicts.crossings_between(*route) for route in routes]
+        starts, arrivals = np.empty(len(times)), np.empty(len(times))
+        for i, r in enumerate(route_of.tolist()):
+            starts[i] = ends.position(routes[r][0], crossings[r][0], rng.uniform(low, high) if high > 0 else None)
+            arrivals[i] = ends.position(routes[r][1], crossings[r][-1])
 
-    items.sort(key=lambda item: item[0])
-    root = ET.Element("routes")
-    root.extend(_vtypes(scenario, pedestrian_ignores_vehicles))
-    for index, (_, element) in enumerate(items):
-        element.set("id", f"{'v' if element.tag == 'trip' else 'p'}{index}")
-        root.append(element)
-    ET.indent(root)
+    walks = [_attributes({"from": route[0], "to": route[1]}) for route in routes]
+    # every agent in departure order, vehicles before people at the same time (a stable sort)
+    order = np.argsort(np.concatenate([np.array([time for time, _, _ in trips]), times]), kind="stable")
+    controlled_ids = set()
     path.parent.mkdir(parents=True, exist_ok=True)
     with open_text(path, "w") as handle:
-        ET.ElementTree(root).write(handle, encoding="unicode", xml_declaration=True)
-    return {element.get("id") for _, element in items if element.get("type") == CONTROLLED}
+        handle.write('<?xml version="1.0" encoding="UTF-8"?>\n<routes>\n')
+        for vtype in _vtypes(scenario, pedestrian_ignores_vehicles):
+            handle.write(f"    <vType {_attributes(vtype.attrib)}/>\n")
+        for index, item in enumerate(order.tolist()):
+            if item < len(trips):
+                _, attributes, controlled = trips[item]
+                if controlled:
+                    controlled_ids.add(f"v{index}")
+                handle.write(f'    <trip id="v{index}" {attributes}/>\n')
+                continue
+            person = item - len(trips)
+            start, end = (f"{starts[person]:.2f}", f"{arrivals[person]:.2f}") if starts is not None else ("random", "random")
+            handle.write(f'    <person id="p{index}" type="{WALKER}" depart="{times[person]:.2f}" departPos="{start}">\n'
+                         f'        <walk {walks[route_of[person]]} arrivalPos="{end}"/>\n    </person>\n')
+        handle.write("</routes>\n")
+    return controlled_ids
