@@ -141,3 +141,26 @@ def test_simulate_refuses_to_overwrite_an_earlier_run(tmp_path, capsys):
     assert (tmp_path / "summary.json").read_text() == "{}"  # untouched
     assert main([*args, "--overwrite"]) == 0
     assert json.loads((tmp_path / "summary.json").read_text())["sim_seconds"] == 1.0
+
+
+def test_compare_refuses_a_seed_sumo_cannot_take(tmp_path, capsys):
+    assert main(["compare", str(ROOT / "scenarios/crosswalk.toml"), "--policies", "chicken", "--seeds", "0", "2147483648",
+                 "--duration", "10", "--out", str(tmp_path), "--quiet"]) == 2
+    error = capsys.readouterr().err
+    assert error == "chicken-traffic compare: error: scenario key 'seed' must be an integer in [0, 2147483647] (SUMO's seed range), " \
+                    "got 2147483648\n"
+
+
+def test_a_net_with_a_nan_shape_is_one_line(tmp_path, capsys):
+    from chicken_traffic.sumo.nets import resolve_net
+
+    net = resolve_net("crosswalk").read_text()
+    at = net.index('<lane id=":C_c0_0"')
+    shape = net.index('shape="', at)
+    bad = tmp_path / "bad.net.xml"
+    bad.write_text(net[:shape] + 'shape="nan,nan nan,nan"' + net[net.index('"', shape + 7) + 1:])
+    scenario = tmp_path / "bad.toml"
+    scenario.write_text((ROOT / "scenarios/crosswalk.toml").read_text().replace('net = "crosswalk"', f'net = "{bad}"'))
+    assert main(["simulate", str(scenario), "--duration", "10", "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    assert capsys.readouterr().err == (f"chicken-traffic simulate: error: net file {bad}: lane ':C_c0_0' has shape 'nan,nan nan,nan'; "
+                                       "allowed: two or more finite x,y points separated by spaces\n")

@@ -27,7 +27,8 @@ from chicken_traffic.sumo.sweep import SweepResult, SweepSpec
 
 COUNTED = ["vehicle_mean_delay_s", "pedestrian_mean_delay_s", "interactions", "games_played", "near_misses", "collisions",
            "collisions_sumo", "collisions_geometric", "collisions_vehicle_at_fault", "collisions_pedestrian_caused",
-           "emergency_stops", "envelope_brakes", "vehicles_completed", "pedestrians_completed", "wall_seconds"]
+           "emergency_stops", "envelope_brakes", "vehicles_completed", "pedestrians_completed", "vehicles_unfinished",
+           "vehicles_undeparted", "pedestrians_unfinished", "wall_seconds"]
 """Metrics of a run's summary the comparison averages (one a summary lacks counts as undefined)."""
 RATES = ["collisions_per_1000_interactions", "near_misses_per_1000_interactions", "collisions_per_hour", "near_misses_per_hour"]
 """Metrics derived per run by :func:`exposure_rates`."""
@@ -188,8 +189,9 @@ def write_report(spec: SweepSpec, result: SweepResult, rows: list[dict[str, Any]
              f"{len(result.records)} of {result.planned} runs recorded ({state}); "
              f"{sum(r['status'] == 'complete' for r in result.records)} complete, {len(result.failed)} failed.", ""]
     lines += [f"- {name}: {', '.join(f'{v:g}' if isinstance(v, float) else str(v) for v in values)}" for name, values in lists]
-    lines += ["", "Means over seeds ± half the Student-t 95% interval (none with one seed). Delays include "
-              "unfinished trips; rates per 1,000 interactions are undefined (left out) for runs without interactions.", ""]
+    lines += ["", "Means over seeds ± half the Student-t 95% interval (none with one seed). Delays count every agent "
+              "due within the run with its delay so far, unfinished trips and cars still waiting to enter included; "
+              "rates per 1,000 interactions are undefined (left out) for runs without interactions.", ""]
     lines += [f"![{figure.stem}]({figure.name})" for figure in figures if figure.suffix == ".png"]
     lines += ["", markdown_table(rows, spec.group_columns), ""]
     if result.failed:
