@@ -79,10 +79,12 @@ BAD_GEOMETRY = [
     ("lane", "CE_0", "shape", "nan,nan 250.00,-1.60", "lane 'CE_0' has shape 'nan,nan 250.00,-1.60'; allowed: two or more finite x,y points separated by spaces"),
     ("lane", ":C_c0_0", "shape", "1.50,-3.20 inf,3.20", "lane ':C_c0_0' has shape '1.50,-3.20 inf,3.20'; allowed: two or more"),
     ("lane", ":C_c0_0", "shape", "1.50,-3.20", "lane ':C_c0_0' has shape '1.50,-3.20'; allowed: two or more finite x,y points"),
+    ("lane", ":C_c0_0", "shape", "1.50,0.00 1.50,0.00,0", "lane ':C_c0_0' has shape '1.50,0.00 1.50,0.00,0'; allowed: two or more "
+                                                          "finite x,y points separated by spaces, not all at one place"),
     ("lane", "CE_0", "length", "-5.00", "lane 'CE_0' has length '-5.00'; allowed: a finite number of metres >= 0"),
     ("lane", ":C_0_0", "length", "nan", "lane ':C_0_0' has length 'nan'; allowed: a finite number of metres >= 0"),
     ("edge", "CE", "shape", "4.50,-1.60 x,0", "edge 'CE' has shape '4.50,-1.60 x,0'; allowed: two or more finite x,y points"),
-    ("junction", "E", "shape", "250.00,nan", "junction 'E' has shape '250.00,nan'; allowed: one or more finite x,y points"),
+    ("junction", "E", "shape", "250.00,nan", "junction 'E' has shape '250.00,nan'; allowed: finite x,y points separated by spaces"),
 ]
 
 

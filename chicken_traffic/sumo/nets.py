@@ -135,8 +135,9 @@ def _finite_number(text: str) -> bool:
 
 def check_geometry(root: ET.Element, net_path: Path) -> None:
     """Every lane's ``length`` is a finite number >= 0 and every ``shape`` (of a lane, edge or
-    junction) is finite ``x,y[,z]`` points, two or more for a lane or edge: NaN or a negative length
-    would otherwise run on as wrong distances or fail deep inside the conflict geometry."""
+    junction) is finite ``x,y[,z]`` points, for a lane or edge two or more places: NaN, a negative
+    length or a path of no length would otherwise run on as wrong distances or fail deep inside the
+    conflict geometry."""
     for element in root.iter():
         if element.tag not in ("lane", "edge", "junction"):
             continue
@@ -150,7 +151,10 @@ def check_geometry(root: ET.Element, net_path: Path) -> None:
                 raise ChickenInputError(f"{what} has no shape; allowed: two or more finite x,y points")
             continue
         points = [point.split(",") for point in shape.split()]
-        least = 1 if element.tag == "junction" else 2
-        if len(points) < least or not all(len(p) in (2, 3) and all(_finite_number(v) for v in p) for p in points):
-            raise ChickenInputError(f"{what} has shape {shape[:60]!r}; allowed: {'two' if least == 2 else 'one'} or more "
-                                    "finite x,y points separated by spaces")
+        finite = all(len(p) in (2, 3) and all(_finite_number(v) for v in p) for p in points)
+        if element.tag == "junction" and not (points and finite):
+            raise ChickenInputError(f"{what} has shape {shape[:60]!r}; allowed: finite x,y points separated by spaces")
+        places = {tuple(float(v) for v in p[:2]) for p in points} if finite else set()
+        if element.tag != "junction" and len(places) < 2:  # a path of no length has no direction to measure along
+            raise ChickenInputError(f"{what} has shape {shape[:60]!r}; allowed: two or more finite x,y points separated "
+                                    "by spaces, not all at one place")
