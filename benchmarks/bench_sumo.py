@@ -111,15 +111,19 @@ def _timing_steps(run: Run) -> list[_TimedSimulation]:
 
 
 class _TimedCounts(list):
-    """Agent counts taken once a simulated second, each with the wall clock when it was taken."""
+    """Agent counts taken once a simulated second, each with the wall clock when it was taken and, in a
+    runner run, the seconds SUMO's own step had taken by then (``timed``: :func:`_timing_steps`'s list)."""
 
-    def __init__(self) -> None:
+    def __init__(self, timed: list[_TimedSimulation] | None = None) -> None:
         super().__init__()
         self.walls: list[float] = []
+        self.steps: list[float] = []
+        self._timed = timed or []
 
     def append(self, count: int) -> None:
         super().append(count)
         self.walls.append(time.perf_counter())
+        self.steps.append(self._timed[0].step_seconds if self._timed else 0.0)
 
 
 LOADED_AGENTS = 20_000
@@ -139,10 +143,13 @@ def _scale_child(scenario_path: Path, duration: float, kind: str, out: Path, res
         wall, counts, walls = plain_sumo(scenario, build_conflict_map(resolve_net(scenario["net"])), out, traci=False, count_agents=True)
     else:
         run = Run(scenario, "chicken", "chicken", out, progress=True)
-        run.agent_counts = counts = _TimedCounts()
         sim = _timing_steps(run)
+        run.agent_counts = counts = _TimedCounts(sim)
         wall, walls = run.execute()["wall_seconds"], counts.walls
-        print(f"SUMO's simulationStep inside the chicken run: {sim[0].step_seconds:.1f} s of {wall:.1f}", file=sys.stderr)
+        loaded, sumo_factor = _loaded_real_time(counts, counts.steps)
+        # the bound on any runner of this traffic: SUMO's own step alone, in the seconds with >= LOADED_AGENTS
+        print(f"SUMO's simulationStep inside the chicken run: {sim[0].step_seconds:.1f} s of {wall:.1f}; "
+              f"alone it runs {sumo_factor:.2f}x real time over the {loaded} s with >= {LOADED_AGENTS:,} agents")
     results.put((kind, wall, max(counts, default=0), *_loaded_real_time(counts, walls),
                  resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024))
 
