@@ -83,6 +83,9 @@ BAD_GEOMETRY = [
                                                           "finite x,y points separated by spaces, not all at one place"),
     ("lane", "CE_0", "length", "-5.00", "lane 'CE_0' has length '-5.00'; allowed: a finite number of metres >= 0"),
     ("lane", ":C_0_0", "length", "nan", "lane ':C_0_0' has length 'nan'; allowed: a finite number of metres >= 0"),
+    ("lane", ":C_c0_0", "width", "nan", "lane ':C_c0_0' has width 'nan'; allowed: a finite number of metres > 0"),
+    ("lane", ":C_c0_0", "width", "0", "lane ':C_c0_0' has width '0'; allowed: a finite number of metres > 0"),
+    ("lane", "CE_0", "speed", "-3", "lane 'CE_0' has speed '-3'; allowed: a finite number of m/s > 0"),
     ("edge", "CE", "shape", "4.50,-1.60 x,0", "edge 'CE' has shape '4.50,-1.60 x,0'; allowed: two or more finite x,y points"),
     ("junction", "E", "shape", "250.00,nan", "junction 'E' has shape '250.00,nan'; allowed: finite x,y points separated by spaces"),
 ]

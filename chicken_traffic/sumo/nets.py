@@ -133,28 +133,33 @@ def _finite_number(text: str) -> bool:
         return False
 
 
+LANE_NUMBERS = [("length", "metres", False, True), ("speed", "m/s", True, True), ("width", "metres", True, False)]
+"""A lane's numbers: (attribute, unit, must be > 0 (else >= 0), must be given)."""
+
+
 def check_geometry(root: ET.Element, net_path: Path) -> None:
-    """Every lane's ``length`` is a finite number >= 0 and every ``shape`` (of a lane, edge or
-    junction) is finite ``x,y[,z]`` points, for a lane or edge two or more places: NaN, a negative
-    length or a path of no length would otherwise run on as wrong distances or fail deep inside the
-    conflict geometry."""
+    """Every lane's numbers (:data:`LANE_NUMBERS`) are finite and in range; every ``shape`` (of a lane,
+    edge or junction) is finite ``x,y[,z]`` points, a lane's or an edge's at two places at least. NaN,
+    a negative length, a crossing of no width or a path of no length would otherwise run on as wrong
+    distances or fail deep inside the conflict geometry."""
     for element in root.iter():
         if element.tag not in ("lane", "edge", "junction"):
             continue
         what = f"net file {net_path}: {element.tag} {element.get('id')!r}"
-        length = element.get("length")
-        if element.tag == "lane" and (length is None or not _finite_number(length) or float(length) < 0):
-            raise ChickenInputError(f"{what} has length {length!r}; allowed: a finite number of metres >= 0")
+        for name, unit, positive, required in LANE_NUMBERS if element.tag == "lane" else ():
+            value = element.get(name)
+            if value is None and not required:
+                continue
+            if value is None or not _finite_number(value) or float(value) < 0 or (positive and float(value) == 0):
+                raise ChickenInputError(f"{what} has {name} {value!r}; allowed: a finite number of {unit} {'> 0' if positive else '>= 0'}")
         shape = element.get("shape")
-        if shape is None or (element.tag == "junction" and not shape.strip()):
-            if element.tag == "lane":
-                raise ChickenInputError(f"{what} has no shape; allowed: two or more finite x,y points")
+        if element.tag != "lane" and not (shape or "").strip():  # optional for edges and junctions
             continue
-        points = [point.split(",") for point in shape.split()]
+        points = [point.split(",") for point in (shape or "").split()]
         finite = all(len(p) in (2, 3) and all(_finite_number(v) for v in p) for p in points)
-        if element.tag == "junction" and not (points and finite):
+        if element.tag == "junction" and not finite:
             raise ChickenInputError(f"{what} has shape {shape[:60]!r}; allowed: finite x,y points separated by spaces")
         places = {tuple(float(v) for v in p[:2]) for p in points} if finite else set()
         if element.tag != "junction" and len(places) < 2:  # a path of no length has no direction to measure along
-            raise ChickenInputError(f"{what} has shape {shape[:60]!r}; allowed: two or more finite x,y points separated "
-                                    "by spaces, not all at one place")
+            raise ChickenInputError(f"{what} has shape {(shape or '')[:60]!r}; allowed: two or more finite x,y points "
+                                    "separated by spaces, not all at one place")
