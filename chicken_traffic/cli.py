@@ -9,6 +9,8 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
+import signal
 import sys
 from collections.abc import Callable, Sequence
 from typing import NoReturn
@@ -20,6 +22,7 @@ COMMANDS = ["solve", "curve", "decide", "fit", "synth", "ros-bridge", "replay", 
 """Modules of :mod:`chicken_traffic.commands`, in ``--help`` order; each has ``register(subparsers)``."""
 
 EXIT_BAD_INPUT = 2
+EXIT_BROKEN_PIPE = 128 + signal.SIGPIPE
 
 OPTIONAL_MODULES = {
     "cyclonedds": "ros", "rosbags": "ros", "mcap": "ros", "mcap_ros2": "ros", "yaml": "ros",
@@ -90,6 +93,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return report_missing_extras(f"chicken-traffic {args.command}", lambda: args.func(args))
     except ChickenInputError as exc:
         print(f"chicken-traffic {args.command}: error: {exc}", file=sys.stderr)
+    except BrokenPipeError:  # the reader went away (``| head``): quiet, as a command killed by SIGPIPE
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # Python's own flush at exit would fail again
+        return EXIT_BROKEN_PIPE
     except OSError as exc:  # unreadable input, unwritable output
         print(f"chicken-traffic {args.command}: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "), file=sys.stderr)
     return EXIT_BAD_INPUT

@@ -254,3 +254,15 @@ def test_solve_out_too_large_for_memory_is_refused_before_the_solve(capsys, tmp_
     err = one_error_line(capsys, "solve", "--size", "10000000", "--out", str(tmp_path / "t.npz"))
     assert re.search(r"size 10000000: 3\.2e\+06 GB for the full tables \(32 bytes per state\), .*allowed here: size 3 to \d+$", err.strip())
     assert not list(tmp_path.iterdir())
+
+
+def test_a_reader_that_stops_early_ends_the_command_quietly():
+    """``solve ... | head``: the pipe closes under a 98 KB table (more than a pipe holds). The command
+    must end as one killed by SIGPIPE does (141, nothing on stderr), not print 'error: Broken pipe'."""
+    command = [sys.executable, "-m", "chicken_traffic.cli", "solve", "--u-crash", "3", "100", "--size", "2000"]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert process.stdout.readline().startswith(b"U_crash")
+    process.stdout.close()
+    stderr = process.stderr.read()
+    assert process.wait(timeout=60) == 141
+    assert stderr == b""
