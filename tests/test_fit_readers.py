@@ -229,3 +229,69 @@ def test_crossings_of_different_files_stay_apart(played, tmp_path):
     both = fit_observations(read_observations([first, second]))[1]
     assert all(both[key] == 2 * one[key] for key in one)
     assert len(set(read_observations([first, second]).crossing)) == 2 * 27 * 20
+
+
+# -- recordings read in part (issue 13) -----------------------------------------------------------------------
+
+def three_chunk_recording(path: Path) -> list:
+    """900 GameInfo messages from the node's recorder (64 kB chunks: three of them), player1discrete = its index;
+    returns the chunk indexes of the whole file, as mcap's own indexed reader finds them."""
+    from mcap.reader import make_reader
+
+    from vehicle_io.messages import GameInfo, Header, Point, Pose, stamp
+    from vehicle_io.recording import McapRecorder
+
+    recorder = McapRecorder(path, {"test": True})
+    start_ns = 1_700_000_000 * 10**9
+    for i in range(900):
+        time_ns = start_ns + i * 10**8
+        recorder.write(GAME_INFO_TOPIC, GameInfo(header=Header(stamp(time_ns), "map" * 60), game_played=True, player1discrete=i,
+                                                 player2discrete=5, player2_pose=Pose(position=Point(2.0, -1.0, 0.0))), time_ns)
+    recorder.close(True)
+    with path.open("rb") as handle:
+        chunks = sorted(make_reader(handle).get_summary().chunk_indexes, key=lambda c: c.chunk_start_offset)
+    assert len(chunks) >= 3
+    return chunks
+
+
+def indices_in(chunk) -> set[int]:
+    """The messages a chunk holds, from its time range (message i is logged at start + 0.1 s i)."""
+    start_ns = 1_700_000_000 * 10**9
+    return set(range((chunk.message_start_time - start_ns) // 10**8, (chunk.message_end_time - start_ns) // 10**8 + 1))
+
+
+def test_a_recording_cut_mid_chunk_reads_the_chunks_before_and_says_how_much_was_lost(tmp_path):
+    """As a node killed with SIGKILL leaves it: no summary, the last chunk cut. Every message of the whole chunks before
+    the cut is read; the warning names the bytes after the last whole record (100 of the file's)."""
+    whole = tmp_path / "whole.mcap"
+    chunks = three_chunk_recording(whole)
+    cut = tmp_path / "killed.mcap"
+    cut.write_bytes(whole.read_bytes()[: chunks[2].chunk_start_offset + 100])
+    with pytest.warns(UserWarning, match=rf"read (\d+) {GAME_INFO_TOPIC} message\(s\); cut short or unreadable after byte "
+                                         rf"{chunks[2].chunk_start_offset:,}: the last 100 of {chunks[2].chunk_start_offset + 100:,} bytes"):
+        columns = read_game_info_columns(cut)
+    assert columns["vehicle_boxes"] == sorted(indices_in(chunks[0]) | indices_in(chunks[1]))
+
+
+def test_a_damaged_chunk_is_skipped_and_the_chunks_after_it_are_read(tmp_path):
+    whole = tmp_path / "whole.mcap"
+    chunks = three_chunk_recording(whole)
+    data = bytearray(whole.read_bytes())
+    middle = chunks[1].chunk_start_offset + chunks[1].chunk_length // 2
+    data[middle: middle + 16] = bytes(16)  # zeros inside the second chunk's compressed bytes
+    damaged = tmp_path / "damaged.mcap"
+    damaged.write_bytes(bytes(data))
+    with pytest.warns(UserWarning, match=rf"1 damaged chunk\(s\) of {chunks[1].compressed_size:,} bytes skipped"):
+        columns = read_game_info_columns(damaged)
+    assert columns["vehicle_boxes"] == sorted(set(range(900)) - indices_in(chunks[1]))
+
+
+def test_an_eight_byte_recording_is_one_error_naming_the_file(tmp_path, capsys):
+    """Only MCAP's magic: the fit said "Invalid argument" (a seek before the start), naming no file."""
+    from chicken_traffic.cli import main
+
+    eight = tmp_path / "eight.mcap"
+    eight.write_bytes(b"\x89MCAP0\r\n")
+    assert main(["fit", str(eight), "--out", str(tmp_path / "out")]) == 2
+    assert capsys.readouterr().err == (f"chicken-traffic fit: error: {eight}: not a readable mcap recording of {GAME_INFO_TOPIC} "
+                                       "(not an MCAP file, or cut short before its first record)\n")

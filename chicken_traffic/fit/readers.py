@@ -81,6 +81,10 @@ def read_parquet_columns(path: str | Path) -> dict[str, list[Any]]:
     return table.to_pydict()
 
 
+class RecordingDamagedWarning(UserWarning):
+    """A recording was read only in part (cut short, or with damaged chunks); the message says how much was lost."""
+
+
 def read_game_info_columns(path: str | Path, config: Mapping[str, Any] | None = None) -> dict[str, list[Any]]:
     """Observation columns from the ``/chicken_game_info`` messages of one ``.mcap`` recording.
 
@@ -92,28 +96,46 @@ def read_game_info_columns(path: str | Path, config: Mapping[str, Any] | None = 
     (walked back to the start). ``game_played`` is the interesting flag; distances are box counts
     times the box sizes; the pedestrian's action is inferred from the motion of ``player2_pose``
     over the next decision period.
+
+    The file is read as a stream, so a recording without its summary (a node killed with SIGKILL)
+    or with damaged chunks gives every message still readable, and a :class:`RecordingDamagedWarning`
+    says how much was lost. Needs the ``ros`` extra.
     """
-    from mcap.exceptions import McapError
-    from mcap.reader import make_reader
+    import warnings
+
+    from mcap.records import Channel, Message, Schema
     from mcap_ros2.decoder import DecoderFactory
+
+    from vehicle_io.recording import Recording, mcap_records
 
     settings = _settings(config)
     rows: list[tuple[float, bool, int, int, float, float]] = []
-    with Path(path).open("rb") as handle:
-        try:
-            reader = make_reader(handle, decoder_factories=[DecoderFactory()])
-            for _, _, message, info in reader.iter_decoded_messages(topics=[GAME_INFO_TOPIC]):
+    found, factory = Recording(), DecoderFactory()
+    schemas: dict[int, Schema] = {}
+    decoders: dict[int, Any] = {}  # channel id -> decoder, for the game-info channels
+    for record in mcap_records(path, found):
+        if isinstance(record, Schema):
+            schemas[record.id] = record
+        elif isinstance(record, Channel) and record.topic == GAME_INFO_TOPIC:
+            decoders[record.id] = factory.decoder_for(record.message_encoding, schemas.get(record.schema_id))
+        elif isinstance(record, Message) and decoders.get(record.channel_id) is not None:
+            try:
+                info = decoders[record.channel_id](record.data)
                 stamp = info.header.stamp.sec + info.header.stamp.nanosec * 1e-9
                 position = info.player2_pose.position
-                origin = position.x == position.y == position.z == 0.0
-                rows.append((stamp or message.log_time * 1e-9, bool(info.game_played), int(info.player1discrete),
-                             int(info.player2discrete), math.nan if origin else float(position.x), math.nan if origin else float(position.y)))
-        except McapError as exc:
-            raise ChickenInputError(f"{path}: not a readable mcap recording of {GAME_INFO_TOPIC} ({type(exc).__name__}: {exc})") from None
-        except AttributeError as exc:  # another message type on the topic
-            raise ChickenInputError(f"{path}: {GAME_INFO_TOPIC} messages are not pod2_msgs/msg/GameInfo ({exc})") from None
+                values = (bool(info.game_played), int(info.player1discrete), int(info.player2discrete))
+            except AttributeError as exc:  # another message type on the topic
+                raise ChickenInputError(f"{path}: {GAME_INFO_TOPIC} messages are not pod2_msgs/msg/GameInfo ({exc})") from None
+            except Exception as exc:  # noqa: BLE001 -- mcap_ros2 raises many kinds for bytes that are not the schema's
+                raise ChickenInputError(f"{path}: a {GAME_INFO_TOPIC} message does not decode ({type(exc).__name__}: {exc})") from None
+            origin = position.x == position.y == position.z == 0.0
+            rows.append((stamp or record.log_time * 1e-9, *values, math.nan if origin else float(position.x), math.nan if origin else float(position.y)))
+    if found.truncated and not found.read_bytes:
+        raise ChickenInputError(f"{path}: not a readable mcap recording of {GAME_INFO_TOPIC} (not an MCAP file, or cut short before its first record)")
     if not rows:
-        raise ChickenInputError(f"{path}: no {GAME_INFO_TOPIC} messages")
+        raise ChickenInputError(f"{path}: no {GAME_INFO_TOPIC} messages{'; ' + found.lost if found.lost else ''}")
+    if found.lost:
+        warnings.warn(RecordingDamagedWarning(f"{path}: read {len(rows)} {GAME_INFO_TOPIC} message(s); {found.lost}"), stacklevel=2)
     rows.sort(key=lambda row: row[0])
     time, played, vehicle_boxes, pedestrian_boxes, x, y = (list(column) for column in zip(*rows))
     crossing, number, last_known = [], 0, None
