@@ -41,7 +41,7 @@ def test_yaml_then_overrides(tmp_path):
     ("pedestrian_timeout=nan", "pedestrian_timeout must be a number > 0"),
     ("velocity_smoothing=1.5", "velocity_smoothing must be in (0, 1]"),
     ("map_frame=", "map_frame must be a non-empty frame id"),
-    ("controller.u_crash=-3", "u_crash must be a number > 0"),
+    ("controller.u_crash=-3", "u_crash must be a number in (0, 1e"),
     ("controller.speed=1", "unknown controller setting(s) speed"),
     ("pedestrian_classes=person", "pedestrian_classes must be a list"),
     ("noequals", "expected KEY=VALUE"),
@@ -54,6 +54,12 @@ def test_yaml_then_overrides(tmp_path):
     ("envelope.brake=1", "unknown setting(s) envelope.brake"),
     ("vehicle.front=2", "vehicle.front (2) must be within vehicle.length (1.5)"),
     ("vehicle.width=0", "vehicle.width must be a number > 0"),
+    ("plan_timeout=null", "plan_timeout must be a number > 0"),
+    ("cmd_vel_timeout=0", "cmd_vel_timeout must be a number > 0"),
+    ("stamp_tolerance.future=-0.1", "stamp_tolerance.future must be a number >= 0"),
+    ("stamp_tolerance.past=inf", "stamp_tolerance.past must be a number >= 0"),
+    ("stamp_tolerance.skew=1", "unknown setting(s) stamp_tolerance.skew"),
+    ("watchdog_timeout=0.5", "watchdog_timeout (0.5) must be longer than update_period (0.5)"),
     ("pedestrian_radius=true", "pedestrian_radius must be a number > 0"),
 ])
 def test_bad_settings_name_what_is_wrong(override, named):
@@ -157,3 +163,27 @@ def test_detections_without_id_continue_the_nearest_track_within_the_gate():
     tracker.update([("7", 0.0, 0.0)], 3 * SECOND, 3 * SECOND)  # the others are forgotten after forget_after_ns
     assert list(tracker.tracks) == ["7"]
     assert list(tracker.fresh(3 * SECOND + SECOND // 2, SECOND // 4)) == []
+
+
+WITHOUT_ROS_EXTRA = """
+import sys
+for name in ("cyclonedds", "mcap", "mcap_ros2", "rosbags"):  # as if the ros extra were not installed
+    sys.modules[name] = None
+from chicken_traffic.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+@pytest.mark.parametrize("command, missing", [
+    (["fit", "{mcap}", "--out", "{out}"], "mcap"),
+    (["ros-bridge", "--duration", "1"], "cyclonedds"),
+    (["replay", "{mcap}"], "cyclonedds"),
+])
+def test_without_the_ros_extra_each_command_says_in_one_line_what_to_install(tmp_path, command, missing):
+    """Issue 13: these were ModuleNotFoundError tracebacks (the CLI's report_missing_extras now names the extra)."""
+    recording = tmp_path / "run.mcap"
+    recording.write_bytes(b"\x89MCAP0\r\n")
+    arguments = [part.format(mcap=recording, out=tmp_path / "out") for part in command]
+    result = subprocess.run([sys.executable, "-c", WITHOUT_ROS_EXTRA, *arguments], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert result.stderr == f"chicken-traffic {command[0]}: error: {missing} is not installed; install it with pip install 'chicken-traffic[ros]'\n"

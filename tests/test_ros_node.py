@@ -304,3 +304,73 @@ def test_people_with_velocities_drive_the_node(tmp_path, monkeypatch):
     report = replay(record)
     assert report.decisions > 10 and report.identical == report.decisions
     assert any(row["reason"] == "game" for row in report.rows)
+
+
+# -- recordings read in part, and the ros extra (issue 13) ---------------------------------------------------------
+
+def records_until_unreadable(path: Path) -> list:
+    """mcap's own stream reader over ``path``, stopped at the first record it cannot read (a second way to count)."""
+    from mcap.stream_reader import StreamReader
+
+    records = []
+    with open(path, "rb") as stream:
+        try:
+            records.extend(StreamReader(stream).records)
+        except Exception:  # noqa: BLE001 -- where a cut file ends
+            pass
+    return records
+
+
+def test_a_node_killed_with_sigkill_leaves_a_recording_that_fit_and_replay_read(tmp_path, monkeypatch):
+    """fit said RecordLengthLimitExceeded (its reader wanted the summary a killed node never writes); replay read it."""
+    from mcap.records import Channel, Message
+
+    from chicken_traffic.fit import read_game_info_columns
+
+    monkeypatch.setenv("CYCLONEDDS_URI", loopback_config())
+    record = tmp_path / "killed.mcap"
+    process = start_node(next(DOMAINS), record, 30.0)
+    try:
+        assert wait_until(lambda: record.exists() and record.stat().st_size > 3000, 15.0), "a first chunk written"
+        process.kill()
+    finally:
+        finish(process, 10.0)
+    records = records_until_unreadable(record)
+    game_info_channels = {r.id for r in records if isinstance(r, Channel) and r.topic == "/chicken_game_info"}
+    status_channels = {r.id for r in records if isinstance(r, Channel) and r.topic == "/chicken_game_status"}
+    expected = sum(isinstance(r, Message) and r.channel_id in game_info_channels for r in records)
+    assert expected > 0
+    with pytest.warns(UserWarning, match="cut short"):
+        columns = read_game_info_columns(record)
+    assert len(columns["time_s"]) == expected
+    report = replay(record)
+    assert report.truncated and not report.complete and "cut short" in report.lost
+    assert report.decisions == sum(isinstance(r, Message) and r.channel_id in status_channels for r in records)
+    assert report.identical == report.decisions
+
+
+def test_a_damaged_recording_replays_what_is_readable_without_a_traceback(run, tmp_path):
+    """replay of a file with a damaged chunk was a ZstdError traceback: it skips that chunk and says so."""
+    from mcap.reader import make_reader
+    from mcap.records import Channel, Chunk, Message
+    from mcap.stream_reader import StreamReader, breakup_chunk
+
+    with open(run["record"], "rb") as stream:
+        chunks = sorted(make_reader(stream).get_summary().chunk_indexes, key=lambda c: c.chunk_start_offset)
+    assert len(chunks) >= 2
+    victim = chunks[-2] if len(chunks) >= 3 else chunks[-1]
+    with open(run["record"], "rb") as stream:  # the statuses of every other chunk, counted from the intact file
+        opened = [breakup_chunk(r) for r in StreamReader(stream, emit_chunks=True).records if isinstance(r, Chunk)]
+    status = {r.id for records in opened for r in records if isinstance(r, Channel) and r.topic == "/chicken_game_status"}
+    counts = [sum(isinstance(r, Message) and r.channel_id in status for r in records) for records in opened]
+    data = bytearray(run["record"].read_bytes())
+    middle = victim.chunk_start_offset + victim.chunk_length // 2
+    data[middle: middle + 16] = bytes(16)
+    damaged = tmp_path / "damaged.mcap"
+    damaged.write_bytes(bytes(data))
+    report = replay(damaged)
+    assert report.decisions == sum(counts) - counts[chunks.index(victim)]
+    assert report.lost == f"1 damaged chunk(s) of {victim.compressed_size:,} bytes skipped"
+    result = subprocess.run([sys.executable, "-m", "chicken_traffic.cli", "replay", str(damaged)], capture_output=True, text=True, timeout=60)
+    assert result.returncode in (0, 1) and "Traceback" not in result.stderr, result.stderr
+    assert f"lost            1 damaged chunk(s) of {victim.compressed_size:,} bytes skipped" in result.stdout

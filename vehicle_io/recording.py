@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import queue
 import struct
 import threading
@@ -102,53 +103,98 @@ class RecordedMessage:
 
 @dataclass
 class Recording:
-    """What :func:`read_recording` found besides the messages."""
+    """What :func:`read_recording` (or :func:`mcap_records`) found besides the messages."""
 
     config: dict[str, Any] | None = None
     complete: bool = False
     """The end marker was found (it may precede the last chunk: check ``truncated`` too)."""
     truncated: bool = False
+    """The file ends (or stops being readable) before its data section's end: the rest is lost."""
+    size_bytes: int = 0
+    read_bytes: int = 0
+    """Where the last whole record read ends (all of the data section in a whole file)."""
+    damaged_chunks: int = 0
+    """Chunks whose data did not decompress or check out, skipped; the records after them are read."""
+    damaged_bytes: int = 0
+
+    @property
+    def lost(self) -> str | None:
+        """What could not be read, in a sentence (None: nothing)."""
+        parts = []
+        unread = self.size_bytes - self.read_bytes
+        if self.truncated and unread:
+            parts.append(f"cut short or unreadable after byte {self.read_bytes:,}: the last {unread:,} of {self.size_bytes:,} bytes "
+                         f"({unread / max(self.size_bytes, 1):.0%}) lost")
+        elif self.truncated:
+            parts.append(f"cut short after its last whole record (byte {self.read_bytes:,}): what the recorder had not yet written is lost")
+        if self.damaged_chunks:
+            parts.append(f"{self.damaged_chunks} damaged chunk(s) of {self.damaged_bytes:,} bytes skipped")
+        return "; ".join(parts) or None
+
+
+def mcap_records(path: str | Path, found: Recording) -> Iterator[Any]:
+    """Every readable record of the MCAP file at ``path`` up to its data section's end, chunks opened; fills ``found``.
+
+    A file cut short (a recorder killed with SIGKILL, a copy interrupted) yields every whole record before the
+    cut and sets ``found.truncated``; a chunk whose bytes are damaged (it does not decompress, or fails its CRC)
+    is skipped and counted, and reading goes on after it. Never raises for what the file holds.
+    """
+    from mcap.exceptions import McapError
+    from mcap.records import Chunk, DataEnd
+    from mcap.stream_reader import StreamReader, breakup_chunk
+    from zstandard import ZstdError
+
+    unreadable = (McapError, EOFError, ValueError, struct.error, ZstdError, RuntimeError)  # RuntimeError: lz4's
+    found.size_bytes = os.path.getsize(path)
+    with open(path, "rb") as stream:
+        try:
+            for record in StreamReader(stream, emit_chunks=True).records:
+                found.read_bytes = stream.tell()
+                if isinstance(record, Chunk):
+                    try:
+                        yield from breakup_chunk(record, validate_crc=True)
+                    except unreadable:
+                        found.damaged_chunks += 1
+                        found.damaged_bytes += len(record.data)
+                    continue
+                yield record
+                if isinstance(record, DataEnd):
+                    return
+        except unreadable:
+            found.truncated = True
 
 
 def read_recording(path: str | Path, found: Recording) -> Iterator[RecordedMessage]:
     """The messages of an MCAP file in the order they were written; fills ``found`` on the way.
 
-    A file cut short (the recorder was killed) yields what it holds and sets ``found.truncated``.
+    What a damaged or cut file still holds is yielded (see :func:`mcap_records`).
     """
-    from mcap.exceptions import McapError
-    from mcap.records import Channel, DataEnd, Message, Metadata, Schema
-    from mcap.stream_reader import StreamReader
+    from mcap.records import Channel, Message, Metadata, Schema
 
     schemas: dict[int, str] = {}
     channels: dict[int, tuple[str, str]] = {}
-    with open(path, "rb") as stream:
-        try:
-            for record in StreamReader(stream).records:
-                if isinstance(record, Message) and record.channel_id in channels:
-                    topic, ros_type = channels[record.channel_id]
-                    yield RecordedMessage(topic, ros_type, record.log_time, record.data)
-                elif isinstance(record, Schema):
-                    schemas[record.id] = record.name
-                elif isinstance(record, Channel):
-                    channels[record.id] = (record.topic, schemas.get(record.schema_id, ""))
-                elif isinstance(record, Metadata) and record.name == CONFIG_METADATA:
-                    found.config = json.loads(record.metadata["config"])
-                elif isinstance(record, Metadata) and record.name == END_METADATA:
-                    found.complete = record.metadata.get("complete") == "true"
-                elif isinstance(record, DataEnd):
-                    return
-        except (McapError, EOFError, ValueError, struct.error):
-            found.truncated = True
+    for record in mcap_records(path, found):
+        if isinstance(record, Message) and record.channel_id in channels:
+            topic, ros_type = channels[record.channel_id]
+            yield RecordedMessage(topic, ros_type, record.log_time, record.data)
+        elif isinstance(record, Schema):
+            schemas[record.id] = record.name
+        elif isinstance(record, Channel):
+            channels[record.id] = (record.topic, schemas.get(record.schema_id, ""))
+        elif isinstance(record, Metadata) and record.name == CONFIG_METADATA:
+            found.config = json.loads(record.metadata["config"])
+        elif isinstance(record, Metadata) and record.name == END_METADATA:
+            found.complete = record.metadata.get("complete") == "true"
 
 
 def message_count(path: str | Path) -> int | None:
-    """The number of messages from the file's summary; None when it has none (a file cut short)."""
+    """The number of messages from the file's summary; None when it has none (a file cut short, or not MCAP)."""
     from mcap.exceptions import McapError
     from mcap.reader import make_reader
 
     with open(path, "rb") as stream:
         try:
             summary = make_reader(stream).get_summary()
-        except (McapError, EOFError, ValueError, struct.error):
+        except (McapError, EOFError, ValueError, struct.error, OSError):  # OSError: a file shorter than a footer
             return None
     return None if summary is None or summary.statistics is None else summary.statistics.message_count

@@ -48,6 +48,8 @@ class ReplayReport:
     """The first few decisions that differ: field -> (recorded, replayed)."""
     complete: bool = False
     truncated: bool = False
+    lost: str | None = None
+    """What of the file could not be read (cut short, damaged chunks), in a sentence; None: nothing."""
     rows: list[dict[str, Any]] = field(default_factory=list, repr=False)
     """Per decision: time, recorded and replayed action, yield probability and reason."""
 
@@ -122,7 +124,7 @@ def replay(path: str | Path, seed: int | None = None, progress: bool = False) ->
         why = "not an MCAP file, or cut short before its first message" if found.truncated else "an MCAP file without messages"
         raise ChickenInputError(f"{path} holds no messages of a chicken-traffic ros-bridge run ({why})")
     # The end marker can precede the last chunk in the file, so a cut file may still hold it.
-    report.complete, report.truncated = found.complete and not found.truncated, found.truncated
+    report.complete, report.truncated, report.lost = found.complete and not found.truncated, found.truncated, found.lost
     return report
 
 

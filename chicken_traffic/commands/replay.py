@@ -27,7 +27,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _summary(report) -> str:
     lines = [
-        f"recording       {report.path}{'' if report.complete else '  (incomplete run)'}{'  (file cut short)' if report.truncated else ''}",
+        f"recording       {report.path}{'' if report.complete else '  (incomplete run)'}",
+        *([f"lost            {report.lost}"] if report.lost else []),
         f"seed            {report.seed} (recorded {report.recorded_seed})",
         f"decisions       {report.decisions}",
         f"identical       {report.identical} ({report.agreement:.1%})",
