@@ -380,12 +380,13 @@ def test_a_recording_from_before_the_envelope_replays_without_it(tmp_path):
     from vehicle_io.replay import replay
 
     old = default_config()
-    old["controller"]["seed"] = 3
-    for key in ("safety", "envelope", "vehicle", "pedestrian_radius"):
+    old["controller"]["seed"], old["plan_timeout"] = 3, None  # a plan never expired then
+    for key in ("safety", "envelope", "vehicle", "pedestrian_radius", "cmd_vel_timeout", "stamp_tolerance", "watchdog_timeout"):
         del old[key]
     del old["topics"]["diagnostics"]
-    node = ModulatorCore(merge(old, {"safety": "none", "envelope": default_config()["envelope"], "vehicle": default_config()["vehicle"],
-                                     "pedestrian_radius": 0.25}))
+    defaults = default_config()
+    node = ModulatorCore(merge(old, {"safety": "none", "plan_timeout": math.inf, **{key: defaults[key] for key in (
+        "envelope", "vehicle", "pedestrian_radius", "cmd_vel_timeout", "stamp_tolerance", "watchdog_timeout")}}))
     recorder = McapRecorder(tmp_path / "old.mcap", old)
     topics = old["topics"]
 
@@ -394,9 +395,10 @@ def test_a_recording_from_before_the_envelope_replays_without_it(tmp_path):
         getattr(node, f"on_{key}")(message, now)
 
     for step in range(6):
-        now = T0 + step * SECOND // 2
+        now = T0 + step * 3 * SECOND  # 3 s apart: the plan of the first step is older than today's plan_timeout by the third
         take("pose", pose(now, x=0.02 * step), now)
-        take("plan", plan(now), now)
+        if step == 0:
+            take("plan", plan(now), now)
         take("detections", detection(now - SECOND // 10, 0.4, -0.84), now - SECOND // 10)  # a collision course, a game
         take("detections", detection(now, 0.4, -0.80), now)
         status = node.decide(now).to_dict()
@@ -409,7 +411,9 @@ def test_a_recording_from_before_the_envelope_replays_without_it(tmp_path):
         recorder.write(topics["cmd_vel"], FORWARD, now)
     recorder.close(complete=True)
     report = replay(tmp_path / "old.mcap")
-    assert (report.decisions, report.identical, report.commands, report.identical_commands) == (6, 6, 7, 7), report.mismatches
+    # nav2 is 3 s silent before each decision: each publishes the zero Twist first, then nav2's command is modulated
+    assert (report.decisions, report.identical, report.commands, report.identical_commands) == (6, 6, 12, 12), report.mismatches
+    assert [row["reason"] for row in report.rows] == ["game"] * 6, "the plan never expires, as then"
 
 
 # -- the node on loopback DDS ------------------------------------------------------------------------------------

@@ -1,7 +1,7 @@
 """Issue 13: the node under clock and staleness faults, as a process on loopback DDS driven by an independent participant.
 
-One node run goes through every fault in turn (each phase a second or two): a detection stamped far in the future,
-nav2 falling silent, a pose stamped an hour ago, a decision tick that stalls, a plan that stops coming, and the
+One node run goes through every fault in turn (each phase a second or two): nav2 falling silent, a detection stamped
+far in the future, a pose stamped an hour ago, a decision tick that stalls, a plan that stops coming, and the
 wall clock stepping back 60 s. The node's process steps its own wall clock (``time.time_ns``, what the transport
 reads as the node's clock) and stalls its tick on a signal: the machine's clock is shared and must not be touched.
 """
@@ -101,10 +101,10 @@ def drive_a_faulty_node() -> dict:
     try:
         assert peer.wait_connected(10.0), "the node's endpoints were not discovered on loopback"
         phase(0.5)  # every input fresh
+        seen["silent_nav2"] = phase(1.0, cmd_vel=False)  # before any pedestrian: no brake of the envelope repeats its zero
+        phase(0.3)
         peer.publish("detections", walker(0.0, stamp=m.Time(sec=2147483000, nanosec=0)))  # one stamped in 2038
         seen["future"] = phase(1.5, detections=walker)
-        seen["silent_nav2"] = phase(1.0, cmd_vel=False)
-        phase(0.3)
         seen["stale_pose"] = phase(1.5, stale_pose=True)
         phase(0.3)
         process.send_signal(signal.SIGUSR2)
