@@ -34,9 +34,9 @@ Safety invariants:
 - missing inputs fail safe: until the first decision, and from any decision at which the pose is
   missing or older than ``pose_timeout``, the plan missing or older than ``plan_timeout``, or no
   pedestrian message (an empty one counts) arrived for ``perception_timeout``, the node publishes
-  the zero Twist for every nav2 command, reversing included, and at every decision (``stopped``
-  names the input); an input's age is counted from its stamp (or its arrival, if later or
-  unstamped), and an age below zero (the clock stepped back past it) counts as stale;
+  the zero Twist for every nav2 command, reversing included, and at every decision while nav2
+  speaks (``stopped`` names the input); an input's age is counted from its stamp (or its arrival,
+  if later or unstamped), and an age below zero (the clock stepped back past it) counts as stale;
 - nav2 silent for ``cmd_vel_timeout``: the first decision after publishes the zero Twist once,
   then nothing until nav2 speaks again (``nav2_silent``), as nav2's velocity smoother does at its
   ``velocity_timeout`` and twist_mux at an input's ``timeout``; a brake or a stop of the envelope
@@ -241,7 +241,7 @@ class ModulatorCore:
             if observation is not None and self._stamp_ok("detections", own_stamp, now_ns):
                 by_stamp.setdefault(self._measured(own_stamp, now_ns), []).append(observation)
         for measured_ns, observations in by_stamp.items():
-            self.tracker.update(observations, measured_ns, self._measured(measured_ns, now_ns))
+            self.tracker.update(observations, measured_ns, measured_ns)
         if self.dropped["detections"] == dropped:  # a clean report: who is missing from it may be gone
             self.tracker.forget(now_ns)
         reported = bool(by_stamp) or not message.detections

@@ -7,7 +7,9 @@ the replay decide at the same instant. With the recorded seed every decision and
 command (those a brake or a stop publishes at a decision included) is identical; with another seed
 the geometry, boxes and probabilities still agree and only the drawn actions differ. A recording
 made before the safety envelope existed (its settings have no ``safety``) replays with
-``safety: none``, the fields it never recorded left out of the comparison.
+``safety: none``, the fields it never recorded left out of the comparison, and one from when a plan
+never expired (``plan_timeout: null``) with an infinite one. What the node's watchdog published while
+its decision tick stalled is not replayed (the replay has no tick to stall): those commands differ.
 """
 
 from __future__ import annotations
