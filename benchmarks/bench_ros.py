@@ -38,7 +38,7 @@ def serve_relay(domain: int, seconds: float) -> None:
     transport = CycloneTransport(domain)
     publish = transport.publisher("/cmd_vel_chicken_modulated", m.Twist)
     transport.subscribe("/cmd_vel", m.Twist, publish)
-    transport.spin(PERIOD_S, lambda _now: None, time.time_ns() + int(seconds * 1e9))
+    transport.spin(PERIOD_S, lambda _now: None, seconds)
     transport.close()
 
 
@@ -57,16 +57,17 @@ def decision_times(pedestrians: int, count: int = 1000) -> list[int]:
     core = ModulatorCore(config)
     start = time.time_ns()
     header = m.Header(m.stamp(start), "map")
-    core.on_plan(m.Path(header, [m.PoseStamped(header, m.Pose(m.Point(0.1 * i, 0.0, 0.0))) for i in range(100)]), start)
+    poses = [m.PoseStamped(header, m.Pose(m.Point(0.1 * i, 0.0, 0.0))) for i in range(100)]
     times = []
     for step in range(count):
         now = start + step * 100_000_000
         t = (step * 0.1) % 8.0
         header = m.Header(m.stamp(now), "map")
+        core.on_plan(m.Path(header, poses), now)  # nav2 replans: the plan never reaches plan_timeout
         core.on_pose(m.PoseWithCovarianceStamped(header, m.PoseWithCovariance(m.Pose(m.Point(0.2 * t, 0.0, 0.0)))), now)
         detections = [m.Detection3D(header, [], m.BoundingBox3D(pedestrian_at(t, 4.0 + 0.5 * k)), str(k)) for k in range(pedestrians)]
         core.on_detections(m.Detection3DArray(header, detections), now)
-        core.on_cmd_vel(m.Twist(m.Vector3(0.2, 0.0, 0.0)))
+        core.on_cmd_vel(m.Twist(m.Vector3(0.2, 0.0, 0.0)), now)
         begin = time.perf_counter_ns()
         core.decide(now)
         times.append(time.perf_counter_ns() - begin)
