@@ -130,6 +130,7 @@ def drive_a_node(record: Path) -> dict:
         # Until enough games and a SLOW command are seen (fewer periods on a loaded machine), at most 2.5 s.
         while (t := time.monotonic() - start) < 2.5 and (len(games) < 8 or 0.1 not in {o.linear.x for o in outputs}):
             peer.publish("pose", pose_at(0.2 * t))
+            peer.publish("plan", plan())  # nav2 replans: within plan_timeout however long the phases take
             peer.publish("detections", pedestrian_at(0.6, -1.2 + 0.4 * t))
             peer.publish("cmd_vel", COMMAND)
             time.sleep(0.03)
@@ -144,9 +145,12 @@ def drive_a_node(record: Path) -> dict:
         peer.publish("pose", pose_at(math.nan))
         peer.publish("plan", plan(frame="odom"))
         peer.publish("cmd_vel", m.Twist(m.Vector3(math.nan, 0.0, 0.0), m.Vector3()))
+        for key, message in (("pose", pose_at(0.5)), ("plan", plan()), ("detections", nobody())):  # fresh inputs besides
+            peer.publish(key, message)
         seen["after_drops"] = wait_status(peer, lambda s: s["dropped"] >= 3)
         seen["after_drops_command"] = forwarded(peer, COMMAND)
 
+        peer.publish("detections", nobody())
         peer.publish("pose", pose_at(5e7))  # finite, accepted; the controller rejects it: an error, SLOW
         seen["error"] = wait_status(peer, lambda s: s["reason"] == "error")
         seen["error_command"] = forwarded(peer, COMMAND)
