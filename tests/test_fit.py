@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import sys
 
 import numpy as np
@@ -304,3 +305,80 @@ def test_ctrl_c_during_the_fit_leaves_an_incomplete_report_with_the_filter_count
     assert returncode == 130, err.decode()
     report = json.loads((tmp_path / "fit" / "report.json").read_text())
     assert report["complete"] is False and report["filter_counts"]["kept"] == 300
+
+
+def test_json_report_takes_numpy_scalars_and_arrays_anywhere(tmp_path):
+    """np.bool_ is no bool to json (the traceback a misspelt column's fit ended in); each is written as its value."""
+    from chicken_traffic.fit import write_json
+
+    data = {"flag": np.bool_(True), "count": np.int64(7), "share": np.float32(0.25), "nested": [{"open": np.array([np.True_, False])}],
+            "grid": np.arange(3)}
+    write_json(tmp_path / "r.json", data)
+    assert json.loads((tmp_path / "r.json").read_text()) == {"flag": True, "count": 7, "share": 0.25, "nested": [{"open": [True, False]}],
+                                                             "grid": [0, 1, 2]}
+    with pytest.raises(TypeError, match="set is not JSON serializable"):
+        write_json(tmp_path / "r.json", {"what": {1, 2}})
+
+
+def synth_file(tmp_path, capsys):
+    """The issue's small synth file: 5 subjects x 5 crossings, seed 2."""
+    assert main(["synth", "--subjects", "5", "--crossings", "5", "--seed", "2", "--out", str(tmp_path / "s.csv")]) == 0
+    capsys.readouterr()
+    return (tmp_path / "s.csv").read_text()
+
+
+def test_a_misspelt_column_is_one_warning_line_and_recorded_in_the_report(tmp_path, capsys):
+    text = synth_file(tmp_path, capsys)
+    (tmp_path / "typo.csv").write_text(text.replace("pedestrian_action", "pedestrain_action", 1))
+    assert main(["fit", str(tmp_path / "typo.csv"), "--out", str(tmp_path / "fit"), "--no-plots"]) == 0
+    warnings = [line for line in capsys.readouterr().err.splitlines() if "warning" in line]
+    assert len(warnings) == 1 and warnings[0].startswith(f"chicken-traffic fit: warning: {tmp_path / 'typo.csv'}: unknown column(s) "
+                                                         "'pedestrain_action' (did you mean pedestrian_action?), ignored; the fit reads ")
+    report = json.loads((tmp_path / "fit" / "report.json").read_text())
+    assert report["unknown_columns"] == ["pedestrain_action"] and report["complete"]
+    assert main(["fit", str(tmp_path / "s.csv"), "--out", str(tmp_path / "fit"), "--no-plots"]) == 0
+    assert json.loads((tmp_path / "fit" / "report.json").read_text())["unknown_columns"] == []
+    assert "warning" not in capsys.readouterr().err
+
+
+def test_no_signal_is_said_once(tmp_path, capsys):
+    rng = np.random.default_rng(3)
+    data = tmp_path / "coin.csv"  # actions independent of the state: no signal
+    data.write_text("subject,crossing,time_s,pedestrian_boxes,pedestrian_action,interesting\n"
+                    + "".join(f"s,{i},0,{rng.integers(2, 20)},{rng.choice(['SLOW', 'FAST'])},true\n" for i in range(300)))
+    assert main(["fit", str(data), "--out", str(tmp_path / "o"), "--no-plots", "--skip-first-m", "0"]) == 0
+    verdict = capsys.readouterr().out.splitlines()[0]
+    assert verdict.startswith("no-signal: the best penalty (") and "no signal" not in verdict
+
+
+def one_error_line(capsys, argv) -> str:
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    return err.strip()
+
+
+def test_fit_out_that_cannot_be_a_directory_is_refused_before_the_fit(tmp_path, capsys):
+    """Before: a 3,000-box fit ran to its end, then failed to write."""
+    data = tmp_path / "far.csv"
+    data.write_text("subject,crossing,time_s,pedestrian_boxes,pedestrian_action,interesting\n"
+                    + "".join(f"s,{i},0,{3000 - i},{'SLOW' if i % 3 else 'FAST'},true\n" for i in range(200)))
+    (tmp_path / "taken").write_text("a file")
+    err = one_error_line(capsys, ["fit", str(data), "--out", str(tmp_path / "taken"), "--no-plots", "--skip-first-m", "0"])
+    assert err == f"chicken-traffic fit: error: --out {tmp_path / 'taken'} is a file; --out names the output directory"
+    err = one_error_line(capsys, ["fit", str(data), "--out", str(tmp_path / "taken" / "sub"), "--no-plots", "--skip-first-m", "0"])
+    assert str(tmp_path / "taken") in err
+
+
+@pytest.mark.parametrize("boxes, u_bounds, message", [
+    (10_000_000, ["0.6", "1e6"], r"states must be n <= 20000 boxes, the decision module's horizon \(max_boxes\), got 10000000 on 1 row\(s\)"),
+    (20_001, ["0.6", "1e6"], r"states must be n <= 20000 boxes, .* got 20001 on 1 row\(s\)"),
+    (30, ["0.6", "1e400"], r"u_bounds high must be a number in \(0.5, 1e\+300\] s, got inf"),
+    (30, ["0.5", "10"], r"u_bounds low must be a number in \(0.5, 1e\+300\] s, got 0.5"),
+])
+def test_fit_states_and_bounds_out_of_range_are_one_line_naming_value_and_range(tmp_path, capsys, boxes, u_bounds, message):
+    data = tmp_path / "far.csv"
+    data.write_text("subject,crossing,time_s,pedestrian_boxes,pedestrian_action,interesting\n"
+                    f"s,1,0,{boxes},SLOW,true\ns,2,0,30,FAST,true\n")
+    err = one_error_line(capsys, ["fit", str(data), "--out", str(tmp_path / "o"), "--no-plots", "--skip-first-m", "0", "--u-bounds", *u_bounds])
+    assert re.search(message, err)

@@ -231,6 +231,80 @@ def test_crossings_of_different_files_stay_apart(played, tmp_path):
     assert len(set(read_observations([first, second]).crossing)) == 2 * 27 * 20
 
 
+# CSV bytes: encodings, byte-order marks, duplicated and unknown columns
+
+def observation_csv(name: str = "José") -> str:
+    """Three rows of one crossing with a known action each: what the fit reads, as text."""
+    return ("subject,crossing,time_s,pedestrian_boxes,interesting,pedestrian_action\n"
+            f"{name},1,0.0,12,true,SLOW\n{name},1,0.5,11,true,FAST\n{name},1,1.0,10,true,SLOW\n")
+
+
+def read_back(path: Path):
+    observations = read_observations(path)
+    return observations.subject.tolist(), observations.pedestrian_boxes.tolist(), observations.slow.tolist()
+
+
+@pytest.mark.parametrize("encoded", [
+    lambda text: b"\xef\xbb\xbf" + text.encode("utf-8"),  # spreadsheets' UTF-8 with a byte-order mark
+    lambda text: text.encode("utf-16"),  # this machine's order, after its mark
+    lambda text: b"\xff\xfe" + text.encode("utf-16-le"),
+    lambda text: b"\xfe\xff" + text.encode("utf-16-be"),
+])
+def test_a_byte_order_mark_is_read_as_the_encoding_it_marks(tmp_path, encoded):
+    (tmp_path / "plain.csv").write_bytes(observation_csv().encode("utf-8"))
+    (tmp_path / "marked.csv").write_bytes(encoded(observation_csv()))
+    assert read_back(tmp_path / "marked.csv") == read_back(tmp_path / "plain.csv") == (["José"] * 3, [12, 11, 10], [True, False, True])
+
+
+@pytest.mark.parametrize("mark", [b"", b"\xef\xbb\xbf"])
+def test_latin1_bytes_are_one_error_naming_the_file_the_offset_and_utf8(tmp_path, mark):
+    data = mark + observation_csv().encode("latin-1")
+    (tmp_path / "latin.csv").write_bytes(data)
+    offset = data.index(b"\xe9")  # the é of José
+    with pytest.raises(ChickenInputError, match=rf"^{tmp_path / 'latin.csv'}: byte {offset} \(0xe9\) is not UTF-8; save the file as UTF-8"):
+        read_observations(tmp_path / "latin.csv")
+
+
+def test_utf16_without_its_mark_is_one_error_naming_the_nul_byte(tmp_path):
+    (tmp_path / "u16.csv").write_bytes(observation_csv().encode("utf-16-le"))
+    with pytest.raises(ChickenInputError, match=r"u16.csv: byte 1 is a NUL byte, as in UTF-16 without a byte-order mark"):
+        read_observations(tmp_path / "u16.csv")
+
+
+def test_a_column_named_twice_is_one_error_naming_it_and_both_fields(tmp_path):
+    text = observation_csv().replace("pedestrian_action", "interesting", 1)
+    (tmp_path / "twice.csv").write_text(text)
+    with pytest.raises(ChickenInputError, match=r"twice.csv: column 'interesting' is in the header twice \(fields 5 and 6\)"):
+        read_observations(tmp_path / "twice.csv")
+
+
+def test_an_unknown_column_is_a_warning_with_the_close_known_name(tmp_path):
+    from chicken_traffic.fit import UnknownColumnsWarning
+
+    (tmp_path / "typo.csv").write_text(observation_csv().replace("pedestrian_action", "pedestrain_action").replace(",interesting,", ",intresting,"))
+    with pytest.warns(UnknownColumnsWarning) as caught:
+        with pytest.raises(ChickenInputError):  # without interesting nor vehicle distances there is nothing to fit
+            read_observations(tmp_path / "typo.csv")
+    (warning,) = caught
+    assert warning.message.columns == ["intresting", "pedestrain_action"]
+    assert str(warning.message).startswith(f"{tmp_path / 'typo.csv'}: unknown column(s) 'intresting' (did you mean interesting?), "
+                                           "'pedestrain_action' (did you mean pedestrian_action?), ignored; the fit reads subject, ")
+
+
+def test_columns_other_writers_of_this_package_add_are_not_unknown(tmp_path, played):
+    """synth's observation files and the SUMO runner's decisions.csv carry columns the fit does not read."""
+    import warnings
+
+    from chicken_traffic.experiment import write_observations
+
+    write_observations(played, tmp_path / "synth.csv")
+    write_sumo_decisions(played, tmp_path / "decisions.csv")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        read_observations(tmp_path / "synth.csv")
+        read_observations(tmp_path / "decisions.csv")
+
+
 # -- recordings read in part (issue 13) -----------------------------------------------------------------------
 
 def three_chunk_recording(path: Path) -> list:

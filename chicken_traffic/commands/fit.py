@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import warnings
 from pathlib import Path
+
+from chicken_traffic.errors import ChickenInputError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -40,16 +44,20 @@ def run(args: argparse.Namespace) -> int:
 
     config = {"state": args.state, "skip_first_m": args.skip_first_m, "pedestrian_box": args.pedestrian_box,
               "vehicle_box": args.vehicle_box, "slow_below_m_s": args.slow_below, "u_bounds": tuple(args.u_bounds)}
-    observations = fit.read_observations(args.data, config)
+    unknown, observations = _read_warning_of_unknown_columns(fit, args.data, config)
     kept, counts = fit.filter_observations(observations, config)
+    _make_output_directory(args.out)  # a bad --out is found now, not after the fit
+    extra = {"data": [str(p) for p in args.data], "unknown_columns": unknown}
+    if args.population:  # its limits are checked before the single fit's minutes
+        from chicken_traffic.fit.population import check_states
+
+        check_states(fit.fitted_state(kept, args.state))
     try:
         result = fit.fit_filtered(kept, counts, config, progress=_progress_bar())
     except KeyboardInterrupt:
-        args.out.mkdir(parents=True, exist_ok=True)
-        fit.write_json(args.out / "report.json", {"complete": False, "filter_counts": counts, "data": [str(p) for p in args.data]})
+        fit.write_json(args.out / "report.json", {"complete": False, "filter_counts": counts, **extra})
         print(f"interrupted: wrote {args.out / 'report.json'} (incomplete: filter counts only)", file=sys.stderr)
         return 130
-    extra = {"data": [str(p) for p in args.data]}
     population = None
     if args.population:
         from chicken_traffic.fit.population import fit_population
@@ -62,11 +70,35 @@ def run(args: argparse.Namespace) -> int:
         written += population_files
     low, high = ("open" if result.lower_open else f"{result.ci95[0]:.3g}"), ("open" if result.upper_open else f"{result.ci95[1]:.3g}")
     verdict = f"U_crash = {result.u_crash_mle:.3g} s, 95% interval [{low}, {high}]" if result.signal else \
-        f"no signal: the best penalty ({result.u_crash_mle:.3g} s) explains the actions no better than a constant yield probability"
+        f"the best penalty ({result.u_crash_mle:.3g} s) explains the actions no better than a constant yield probability"
     print(f"{result.status}: {verdict}; {result.n_observations} observations of {counts['recorded']} recorded")
     for path in written:
         print(path)
     return 0
+
+
+def _make_output_directory(out: Path) -> None:
+    """Create ``out``, a directory we can write to (an unwritable parent is an OSError, one line too)."""
+    if out.exists() and not out.is_dir():
+        raise ChickenInputError(f"--out {out} is a file; --out names the output directory")
+    out.mkdir(parents=True, exist_ok=True)
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise ChickenInputError(f"--out {out}: the directory is not writable")
+
+
+def _read_warning_of_unknown_columns(fit, data: list[Path], config: dict) -> tuple[list[str], object]:
+    """The observations, and the columns the fit did not know, each warning printed as one stderr line."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        observations = fit.read_observations(data, config)
+    unknown: list[str] = []
+    for warning in caught:
+        if isinstance(warning.message, fit.UnknownColumnsWarning):
+            unknown += warning.message.columns
+            print(f"chicken-traffic fit: warning: {warning.message}", file=sys.stderr)
+        else:  # not ours: shown as it would have been
+            warnings.showwarning(warning.message, warning.category, warning.filename, warning.lineno)
+    return unknown, observations
 
 
 def _write_population(population, out: Path, plots: bool) -> list[Path]:

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from chicken_traffic.controller import MAX_BOXES_LIMIT
 from chicken_traffic.curves import diagonal_yield_probs
 from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.fit.filtering import filter_observations, fitted_state
@@ -133,6 +134,9 @@ def fit_u_crash(
         raise ChickenInputError("no observations to fit: every row was filtered out")
     if boxes.min() < 2:
         raise ChickenInputError(f"states must be n >= 2 boxes (the model predicts nothing in the crash cells), got {boxes.min()}")
+    if boxes.max() > MAX_BOXES_LIMIT:
+        raise ChickenInputError(f"states must be n <= {MAX_BOXES_LIMIT} boxes, the decision module's horizon (max_boxes), "
+                                f"got {boxes.max()} on {int(np.sum(boxes > MAX_BOXES_LIMIT))} row(s)")
     counts = BoxCounts.of(boxes, slow)
 
     def ll(log_u: float) -> float:

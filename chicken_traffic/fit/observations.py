@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import difflib
 import math
-from collections.abc import Mapping, Sequence
+import warnings
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
@@ -56,6 +58,37 @@ _ALIASES = {
     "pedestrian_distance_m": ("pedestrian_distance_m", "pedestrian_distance"),
     "vehicle_distance_m": ("vehicle_distance_m", "vehicle_distance"),
 }
+
+
+FIT_COLUMNS = (*(alias for names in _ALIASES.values() for alias in names), "pedestrian_boxes", "vehicle_boxes",
+               "pedestrian_action", "interesting", "game_boxes", "pedestrian_x", "pedestrian_y")
+"""Every column the fit reads (aliases included)."""
+
+
+class UnknownColumnsWarning(UserWarning):
+    """Columns the fit does not know, ignored: a misspelt ``pedestrian_action`` would otherwise be
+    replaced by actions inferred from the motion without a word. ``columns`` lists them."""
+
+    def __init__(self, message: str, columns: list[str]) -> None:
+        super().__init__(message)
+        self.columns = columns
+
+
+def warn_unknown_columns(source: str, names: Iterable[str]) -> list[str]:
+    """Warn (:class:`UnknownColumnsWarning`, one line) about the ``names`` that are neither read by
+    the fit nor written by this package's other writers (synth's observation files, the SUMO
+    runner's decisions.csv), each with its closest known name; returns them."""
+    from chicken_traffic.experiment import OBSERVATION_COLUMNS
+    from chicken_traffic.sumo.metrics import DECISION_COLUMNS
+
+    known = set(FIT_COLUMNS) | set(OBSERVATION_COLUMNS) | set(DECISION_COLUMNS)
+    unknown = [name for name in names if name not in known]
+    if unknown:
+        named = [f"{name!r} (did you mean {close[0]}?)" if (close := difflib.get_close_matches(name, FIT_COLUMNS, n=1)) else repr(name)
+                 for name in unknown]
+        warnings.warn(UnknownColumnsWarning(f"{source}: unknown column(s) {', '.join(named)}, ignored; the fit reads "
+                                            f"{', '.join(FIT_COLUMNS)}", unknown), stacklevel=3)
+    return unknown
 
 
 def _find(columns: Mapping[str, Any], name: str) -> Any | None:

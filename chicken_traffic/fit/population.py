@@ -110,6 +110,16 @@ def _interval(grid: np.ndarray, profile: np.ndarray, best: float, floor_open: bo
     return (None if low == 0 and floor_open else float(grid[low]), None if high == len(grid) - 1 else float(grid[high]))
 
 
+def check_states(boxes: np.ndarray) -> None:
+    """States the population fit can take: 2 to :data:`MAX_STATE` boxes."""
+    boxes = np.asarray(boxes, dtype=np.int64)
+    if len(boxes) and boxes.min() < 2:
+        raise ChickenInputError(f"states must be n >= 2 boxes, got {boxes.min()}")
+    if len(boxes) and boxes.max() > MAX_STATE:
+        raise ChickenInputError(f"the population fit solves {QUADRATURE_POINTS} games up to the largest state; states must be "
+                                f"<= {MAX_STATE} boxes, got {boxes.max()} (use a coarser box)")
+
+
 def fit_population(subject: np.ndarray, boxes: np.ndarray, slow: np.ndarray, u_bounds: tuple[float, float] = (0.6, 1e6)) -> PopulationFit:
     """Fit (median, sigma) of the subjects' penalties to their decisions (``boxes`` n >= 2, ``slow``).
 
@@ -121,11 +131,7 @@ def fit_population(subject: np.ndarray, boxes: np.ndarray, slow: np.ndarray, u_b
     subject, boxes, slow = np.asarray(subject), np.asarray(boxes, dtype=np.int64), np.asarray(slow, dtype=bool)
     if not (subject.shape == boxes.shape == slow.shape) or boxes.ndim != 1 or len(boxes) == 0:
         raise ChickenInputError("the population fit needs one subject, state and action per observation, and at least one")
-    if boxes.min() < 2:
-        raise ChickenInputError(f"states must be n >= 2 boxes, got {boxes.min()}")
-    if boxes.max() > MAX_STATE:
-        raise ChickenInputError(f"the population fit solves {QUADRATURE_POINTS} games up to the largest state; states must be "
-                                f"<= {MAX_STATE} boxes, got {boxes.max()} (use a coarser box)")
+    check_states(boxes)
     low, high = (math.log(b) for b in u_bounds)
     log_u = np.linspace(low, high, QUADRATURE_POINTS)
     subjects, per_subject = subject_log_likelihoods(subject, boxes, slow, log_u)

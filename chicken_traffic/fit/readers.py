@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
+import codecs
 import csv
+import io
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-
 from chicken_traffic.errors import ChickenInputError
-from chicken_traffic.fit.observations import _ALIASES, Observations, observations_from_columns
+from chicken_traffic.fit.observations import _ALIASES, Observations, observations_from_columns, warn_unknown_columns
 from chicken_traffic.fit.settings import _settings
 
 GAME_INFO_TOPIC = "/chicken_game_info"
@@ -21,7 +22,9 @@ def read_observations(paths: str | Path | Sequence[str | Path], config: Mapping[
     ``decisions.csv``), ``.mcap`` (``/chicken_game_info`` recordings; subject = file stem).
 
     Crossings of different files are always different crossings (with several files, each
-    crossing is named ``file:crossing``); a subject may walk in several files.
+    crossing is named ``file:crossing``); a subject may walk in several files. Columns the fit does
+    not know are ignored with an :class:`~chicken_traffic.fit.observations.UnknownColumnsWarning`
+    (all files have the same columns, so the first file's are the ones named).
     """
     paths = [Path(paths)] if isinstance(paths, (str, Path)) else [Path(p) for p in paths]
     if not paths:
@@ -31,6 +34,8 @@ def read_observations(paths: str | Path | Sequence[str | Path], config: Mapping[
         columns = _read_columns(path, config)
         if merged and set(columns) != set(merged):
             raise ChickenInputError(f"{path} has columns {sorted(columns)}, unlike the files before it ({sorted(merged)})")
+        if not merged:
+            warn_unknown_columns(str(path), columns)
         crossing = next((name for name in _ALIASES["crossing"] if name in columns), None)
         if len(paths) > 1 and crossing is not None:
             columns[crossing] = [f"{path}:{value}" for value in columns[crossing]]
@@ -51,22 +56,56 @@ def _read_columns(path: Path, config: Mapping[str, Any] | None) -> dict[str, lis
 
 
 def read_csv_columns(path: str | Path) -> dict[str, list[str]]:
-    """A CSV file's columns by header name (values as text)."""
-    with Path(path).open(newline="") as handle:
-        reader = csv.reader(handle)
-        header = next(reader, None)
-        if not header:
-            raise ChickenInputError(f"{path}: empty file, expected a header row")
-        header = [name.strip() for name in header]
-        columns: dict[str, list[str]] = {name: [] for name in header}
-        for line, row in enumerate(reader, start=2):
-            if not row:
-                continue
-            if len(row) != len(header):
-                raise ChickenInputError(f"{path}, line {line}: {len(row)} fields, the header has {len(header)}")
-            for name, value in zip(header, row):
-                columns[name].append(value)
+    """A CSV file's columns by header name (values as text).
+
+    The text is UTF-8, with or without a byte-order mark (spreadsheets write one), or UTF-16 with
+    its byte-order mark (Excel's "Unicode text"); anything else is an error naming the first byte
+    that is not UTF-8. A header naming a column twice is an error (which of the two is meant?).
+    """
+    reader = csv.reader(io.StringIO(_decoded_text(Path(path)), newline=""))
+    try:
+        return _columns(path, reader)
+    except csv.Error as exc:
+        raise ChickenInputError(f"{path}, line {reader.line_num}: not CSV ({exc})") from None
+
+
+def _columns(path: str | Path, reader: Any) -> dict[str, list[str]]:
+    header = next(reader, None)
+    if not header:
+        raise ChickenInputError(f"{path}: empty file, expected a header row")
+    header = [name.strip() for name in header]
+    seen: dict[str, int] = {}
+    for position, name in enumerate(header, start=1):
+        if name in seen:
+            raise ChickenInputError(f"{path}: column {name!r} is in the header twice (fields {seen[name]} and {position}); "
+                                    "each column must have one name of its own")
+        seen[name] = position
+    columns: dict[str, list[str]] = {name: [] for name in header}
+    for line, row in enumerate(reader, start=2):
+        if not row:
+            continue
+        if len(row) != len(header):
+            raise ChickenInputError(f"{path}, line {line}: {len(row)} fields, the header has {len(header)}")
+        for name, value in zip(header, row):
+            columns[name].append(value)
     return columns
+
+
+def _decoded_text(path: Path) -> str:
+    """The file's text: UTF-16 after its byte-order mark, else UTF-8 with any byte-order mark dropped."""
+    data = path.read_bytes()
+    encoding = "utf-16" if data.startswith((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)) else "utf-8-sig"
+    if encoding != "utf-16" and 0 in data:  # no CSV text holds NUL: UTF-16 without its byte-order mark
+        raise ChickenInputError(f"{path}: byte {data.index(0)} is a NUL byte, as in UTF-16 without a byte-order mark; "
+                                "save the file as UTF-8")
+    try:
+        text = data.decode(encoding)
+    except UnicodeDecodeError as exc:
+        offset = exc.start + (len(codecs.BOM_UTF8) if data.startswith(codecs.BOM_UTF8) else 0)  # utf-8-sig counts after its mark
+        expected = "UTF-16 (the file starts with its byte-order mark)" if encoding == "utf-16" else "UTF-8"
+        raise ChickenInputError(f"{path}: byte {offset} (0x{data[offset]:02x}) is not {expected}; "
+                                "save the file as UTF-8 (Latin-1, Windows-1252 and other encodings are not read)") from None
+    return text
 
 
 def read_parquet_columns(path: str | Path) -> dict[str, list[Any]]:

@@ -91,7 +91,15 @@ def write_fit_outputs(result: FitResult, filter_counts: Mapping[str, int], out_d
 
 
 def write_json(path: Path, data: Mapping[str, Any]) -> None:
-    path.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
+    """``data`` as JSON; numpy scalars and arrays anywhere in it are written as their Python values."""
+    path.write_text(json.dumps(data, indent=2, allow_nan=False, default=_plain) + "\n")
+
+
+def _plain(value: Any) -> Any:
+    """What ``json`` cannot write itself: a numpy scalar (np.bool_ is no bool) or array, as Python values."""
+    if isinstance(value, (np.generic, np.ndarray)):
+        return value.tolist()
+    raise TypeError(f"Object of type {type(value).__name__} is not JSON serializable")
 
 
 INTERVAL_CURVES = 13

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any
 
-from chicken_traffic.errors import ChickenInputError, merged_settings
+from chicken_traffic.controller import COORDINATE_LIMIT, SETTING_RANGES, VELOCITY_LIMIT
+from chicken_traffic.errors import ChickenInputError, checked_number, merged_settings
 
 PAPER_CANDIDATES = (2.0, 3.0, 10.0, 100.0, 1e3, 1e4, 1e6)
 """The penalties (s) the paper shows in Fig. 7."""
@@ -34,18 +34,23 @@ def default_config() -> dict[str, Any]:
 
 def _settings(config: Mapping[str, Any] | None) -> dict[str, Any]:
     settings = merged_settings(default_config(), config, "fit")
-    for name in ("pedestrian_box", "vehicle_box", "pedestrian_fast_speed", "vehicle_fast_speed", "crossing_gap_s"):
-        if not (isinstance(settings[name], (int, float)) and 0 < settings[name] < math.inf):
-            raise ChickenInputError(f"{name} must be a number > 0, got {settings[name]!r}")
-    if not (isinstance(settings["skip_first_m"], (int, float)) and 0 <= settings["skip_first_m"] < math.inf):
-        raise ChickenInputError(f"skip_first_m must be a distance >= 0 in metres, got {settings['skip_first_m']!r}")
+    for name in ("pedestrian_box", "vehicle_box", "pedestrian_fast_speed", "vehicle_fast_speed"):  # as the decision module's
+        low, high, unit = SETTING_RANGES[name]
+        settings[name] = checked_number(name, settings[name], low, high, low_inclusive=True, unit=unit)
+    settings["crossing_gap_s"] = checked_number("crossing_gap_s", settings["crossing_gap_s"], 0.0, COORDINATE_LIMIT, unit="s")
+    settings["skip_first_m"] = checked_number("skip_first_m", settings["skip_first_m"], 0.0, COORDINATE_LIMIT, low_inclusive=True, unit="m")
     if settings["state"] not in FIT_STATES:
         raise ChickenInputError(f"state must be one of {', '.join(FIT_STATES)}, got {settings['state']!r}")
-    low, high = settings["u_bounds"]
-    if not 0.5 < low < high < math.inf:
-        raise ChickenInputError(f"u_bounds must satisfy 0.5 < low < high < inf (s), got {settings['u_bounds']!r}")
+    try:
+        low, high = settings["u_bounds"]
+    except (TypeError, ValueError):
+        raise ChickenInputError(f"u_bounds must be two penalties (low, high) in seconds, got {settings['u_bounds']!r}") from None
+    low, high = (checked_number(f"u_bounds {end}", value, 0.5, SETTING_RANGES["u_crash"][1], unit="s")
+                 for end, value in (("low", low), ("high", high)))
+    if not low < high:
+        raise ChickenInputError(f"u_bounds must have low < high, got {settings['u_bounds']!r}")
+    settings["u_bounds"] = (low, high)
     if settings["slow_below_m_s"] is None:
         settings["slow_below_m_s"] = settings["pedestrian_fast_speed"] * (1 + settings["slow_multiplier"]) / 2
-    if not (isinstance(settings["slow_below_m_s"], (int, float)) and 0 < settings["slow_below_m_s"] < math.inf):
-        raise ChickenInputError(f"slow_below_m_s must be a speed > 0 in m/s, got {settings['slow_below_m_s']!r}")
+    settings["slow_below_m_s"] = checked_number("slow_below_m_s", settings["slow_below_m_s"], 0.0, VELOCITY_LIMIT, unit="m/s")
     return settings
