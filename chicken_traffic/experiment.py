@@ -25,7 +25,6 @@ closer, after a loss as much further away (within ``vehicle_start_range_m``).
 from __future__ import annotations
 
 import csv
-import math
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,11 +32,12 @@ from typing import Any
 
 import numpy as np
 
-from chicken_traffic.controller import ChickenController, agent_controllers
-from chicken_traffic.errors import ChickenInputError, merged_settings
+from chicken_traffic.controller import COORDINATE_LIMIT, SETTING_RANGES, VELOCITY_LIMIT, ChickenController, agent_controllers
+from chicken_traffic.errors import ChickenInputError, checked_number, merged_settings, shown
 from chicken_traffic.fit.filtering import filter_observations
 from chicken_traffic.fit.observations import observations_from_columns
 from chicken_traffic.penalties import draw_penalty
+from chicken_traffic.solver import VALUE_LIMIT
 from chicken_traffic.safety import BRAKE, EMERGENCY, EnvelopeDecision, envelope
 
 OBSERVATION_COLUMNS = (
@@ -87,39 +87,44 @@ def default_config() -> dict[str, Any]:
     }
 
 
+_RANGES = {
+    **{name: (0.0, VALUE_LIMIT, "s") for name in ("u_crash", "vehicle_u_crash")},
+    **{name: (0.0, COORDINATE_LIMIT, "m") for name in ("vehicle_start_m", "feedback_step_m", "vehicle_length_m", "vehicle_width_m",
+                                                       "pedestrian_radius_m")},
+    **{name: (0.0, COORDINATE_LIMIT, "s") for name in ("decision_period_s", "max_time_s")},
+    **{name: (0.0, VELOCITY_LIMIT, "m/s^2") for name in ("comfort_decel_mps2", "max_decel_mps2")},
+    **{name: SETTING_RANGES[name] for name in ("pedestrian_fast_speed", "vehicle_fast_speed", "pedestrian_box", "vehicle_box",
+                                               "slow_multiplier")},
+    "start_speed_factor": (0.0, 1e3, "(of the FAST speed)"),
+}
+"""``(low, high, unit)`` of the numeric settings that must be > 0 (``low`` included when it is not 0)."""
+_RANGES_FROM_ZERO = {"acceleration_m": (COORDINATE_LIMIT, "m"), "speed_noise": (10.0, "(relative)"), "band_margin_m": (COORDINATE_LIMIT, "m"),
+                     "stop_margin_m": (COORDINATE_LIMIT, "m"), "u_crash_sigma": (10.0, "(of the natural log)")}
+"""``(high, unit)`` of the numeric settings that may be 0."""
+
+
 def _settings(config: Mapping[str, Any] | None) -> dict[str, Any]:
     settings = merged_settings(default_config(), config, "experiment")
     for name in ("subjects", "crossings"):
         value = settings[name]
         if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 100000:
-            raise ChickenInputError(f"{name} must be an integer in [1, 100000], got {value!r}")
+            raise ChickenInputError(f"{name} must be an integer in [1, 100000], got {shown(value)}")
     if isinstance(settings["seed"], bool) or not isinstance(settings["seed"], int) or settings["seed"] < 0:
-        raise ChickenInputError(f"seed must be a non-negative integer, got {settings['seed']!r}")
-    for name in ("u_crash", "vehicle_u_crash", "vehicle_start_m", "feedback_step_m", "decision_period_s", "pedestrian_fast_speed",
-                 "vehicle_fast_speed", "pedestrian_box", "vehicle_box", "start_speed_factor", "max_time_s"):
-        value = settings[name]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (0 < value < math.inf):
-            raise ChickenInputError(f"{name} must be a number > 0 and finite, got {value!r}")
-    for name in ("acceleration_m", "speed_noise"):
-        if not (isinstance(settings[name], (int, float)) and 0 <= settings[name] < math.inf):
-            raise ChickenInputError(f"{name} must be a number >= 0, got {settings[name]!r}")
+        raise ChickenInputError(f"seed must be a non-negative integer, got {shown(settings['seed'])}")
+    for name, (low, high, unit) in _RANGES.items():
+        checked_number(name, settings[name], low, high, low_inclusive=low > 0, unit=unit)
+    for name, (high, unit) in _RANGES_FROM_ZERO.items():
+        checked_number(name, settings[name], 0.0, high, low_inclusive=True, unit=unit)
     for name in ("pedestrian_start_m", "vehicle_start_range_m"):
-        low, high = settings[name]
-        if not 0 < low <= high < math.inf:
-            raise ChickenInputError(f"{name} must be (low, high) with 0 < low <= high, got {settings[name]!r}")
-    for name in ("vehicle_length_m", "vehicle_width_m", "pedestrian_radius_m", "comfort_decel_mps2", "max_decel_mps2"):
-        if isinstance(settings[name], bool) or not isinstance(settings[name], (int, float)) or not 0 < settings[name] < math.inf:
-            raise ChickenInputError(f"{name} must be a number > 0 and finite, got {settings[name]!r}")
-    for name in ("band_margin_m", "stop_margin_m"):
-        if isinstance(settings[name], bool) or not isinstance(settings[name], (int, float)) or not 0 <= settings[name] < math.inf:
-            raise ChickenInputError(f"{name} must be a number >= 0, got {settings[name]!r}")
-    sigma = settings["u_crash_sigma"]
-    if isinstance(sigma, bool) or not isinstance(sigma, (int, float)) or not 0 <= sigma <= 10:
-        raise ChickenInputError(f"u_crash_sigma must be a number in [0, 10] (of the natural log), got {sigma!r}")
+        try:
+            low, high = settings[name]
+        except (TypeError, ValueError):
+            raise ChickenInputError(f"{name} must be a pair (low, high) of distances in metres, got {shown(settings[name])}") from None
+        low, high = (checked_number(f"{name} {end}", value, 0.0, COORDINATE_LIMIT, unit="m") for end, value in (("low", low), ("high", high)))
+        if not low <= high:
+            raise ChickenInputError(f"{name} must be (low, high) with low <= high, got {settings[name]!r}")
     if settings["safety"] not in SAFETY_MODES:
         raise ChickenInputError(f"safety must be one of {', '.join(SAFETY_MODES)}, got {settings['safety']!r}")
-    if not 0 < settings["slow_multiplier"] <= 1:
-        raise ChickenInputError(f"slow_multiplier must be in (0, 1], got {settings['slow_multiplier']!r}")
     return settings
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 import sys
 
 import numpy as np
@@ -185,3 +186,17 @@ def test_subjects_drawn_from_a_lognormal_each_play_their_own_penalty(tmp_path, c
     for row in games:
         n, u = int(row["game_boxes"]), float(row["pedestrian_u_crash"])
         assert float(row["pedestrian_yield_prob"]) == pytest.approx(solve(u, n + 1).yield_prob[n, n, Y], rel=1e-4, abs=1e-6)
+
+
+def test_the_progress_bar_counts_every_subjects_crossings(tmp_path, capsys):
+    """27 subjects x 2 crossings are 54 crossings played, not 2 (the bar's total was --crossings)."""
+    assert main(["synth", "--subjects", "27", "--crossings", "2", "--out", str(tmp_path / "d.csv")]) == 0
+    bar = capsys.readouterr().err.replace("\r", "\n")
+    assert re.search(r"crossings: +0%\|.*\| 0/54 ", bar) and "/2 " not in bar
+
+
+def test_set_numbers_beyond_their_range_are_named_with_it(tmp_path, capsys):
+    digits = "1" + "0" * 400  # a JSON integer no float holds
+    assert main(["synth", "--set", f"max_time_s={digits}", "--out", str(tmp_path / "d.csv")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and re.search(r"max_time_s must be a number in \(0, 1e\+07\] s, got 1000", err)

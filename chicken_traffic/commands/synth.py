@@ -51,11 +51,17 @@ def run(args: argparse.Namespace) -> int:
         config[key] = tuple(value) if isinstance(value, list) else value
     crossings, complete = [], True
     simulation = experiment.simulate(config)  # validates the settings before anything runs
+    subjects = config["subjects"]
+    # each step plays one crossing of every subject: the bar counts the subjects' crossings, 540 for the paper's 27 x 20
+    bar = _progress_bar(subjects * config["crossings"])
     try:
-        for crossing in _progress(simulation, args.crossings):
+        for crossing in simulation:
             crossings.append(crossing)
+            bar.update(subjects)
     except KeyboardInterrupt:
         complete = False
+    finally:
+        bar.close()
     args.out.parent.mkdir(parents=True, exist_ok=True)
     experiment.write_observations(experiment.collect_rows(crossings), args.out)
     summary = experiment.summarise(crossings, config, complete)
@@ -64,15 +70,27 @@ def run(args: argparse.Namespace) -> int:
     if complete:
         print(experiment.summary_text(summary))
     else:
-        print(f"interrupted after {len(crossings)} crossings: wrote what was played (incomplete)", file=sys.stderr)
+        print(f"interrupted after {len(crossings) * subjects} crossings ({len(crossings)} of each of the {subjects} subjects): "
+              "wrote what was played (incomplete)", file=sys.stderr)
     print(args.out)
     print(summary_path)
     return 0 if complete else 130
 
 
-def _progress(iterable, total: int):
+class _NoBar:
+    """What :func:`_progress_bar` gives without tqdm: updates that show nothing."""
+
+    def update(self, count: int) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _progress_bar(total: int):
+    """A tqdm bar over ``total`` crossings on stderr; one that shows nothing when tqdm is not installed."""
     try:
         from tqdm import tqdm
     except ImportError:
-        return iterable
-    return tqdm(iterable, total=total, desc="crossings", file=sys.stderr, leave=False)
+        return _NoBar()
+    return tqdm(total=total, desc="crossings", unit="crossing", file=sys.stderr, leave=False)
