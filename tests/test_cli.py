@@ -266,3 +266,13 @@ def test_a_reader_that_stops_early_ends_the_command_quietly():
     stderr = process.stderr.read()
     assert process.wait(timeout=60) == 141
     assert stderr == b""
+
+
+@pytest.mark.parametrize("argv, named", [
+    (["--max-distance", "0.1"], r"--max-distance must be a number in \[0.4, 200\] m \(2 to 1000 boxes of 0.2 m\), got 0.1$"),
+    (["--max-distance", "nan"], r"--max-distance must be a number in \[0.4, 200\] m .*, got nan$"),
+    (["--pedestrian-box", "1e-320"], r"--pedestrian-box must be a number in \[1e-06, 1e\+07\] m, got 1e-320$"),
+])
+def test_curve_ranges_are_one_line_naming_value_and_range(capsys, tmp_path, argv, named):
+    assert re.search(named, one_error_line(capsys, "curve", "--u-crash", "10", "--out", str(tmp_path / "c"), *argv).strip())
+    assert not (tmp_path / "c").exists()

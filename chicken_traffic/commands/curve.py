@@ -7,7 +7,8 @@ import csv
 from pathlib import Path
 
 from chicken_traffic.curves import model_curves
-from chicken_traffic.errors import ChickenInputError
+from chicken_traffic.controller import SETTING_RANGES
+from chicken_traffic.errors import checked_number
 
 PAPER_CANDIDATES = [2.0, 3.0, 10.0, 100.0, 1e3, 1e4, 1e6]
 
@@ -30,8 +31,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if not (args.pedestrian_box > 0 and 2 * args.pedestrian_box <= args.max_distance <= 1000 * args.pedestrian_box):
-        raise ChickenInputError("--max-distance must lie between 2 and 1000 pedestrian boxes, and --pedestrian-box be > 0")
+    low, high, unit = SETTING_RANGES["pedestrian_box"]
+    box = checked_number("--pedestrian-box", args.pedestrian_box, low, high, low_inclusive=True, unit=unit)
+    checked_number("--max-distance", args.max_distance, 2 * box, 1000 * box, low_inclusive=True, unit=f"m (2 to 1000 boxes of {box:g} m)")
     curves = {u: model_curves(u, args.max_distance, args.pedestrian_box, args.vehicle_u_crash) for u in args.u_crash}
     args.out.mkdir(parents=True, exist_ok=True)
     table = args.out / "model_curves.csv"
