@@ -109,3 +109,14 @@ def test_synth_at_60_subjects_by_20_crossings_is_recovered(tmp_path, sigma, seed
         assert population["sigma_ci95"][0] > 0.2  # the spread is seen, not only allowed
     else:
         assert population["status"] == "sigma-not-identified" and population["sigma_ci95"][0] == 0.0
+
+
+def test_fit_population_states_beyond_its_limit_are_refused_before_the_single_fit(tmp_path, capsys):
+    """The single fit of 2,001-box states takes seconds; the population fit's limit refused it only after."""
+    data = tmp_path / "far.csv"
+    data.write_text("subject,crossing,time_s,pedestrian_boxes,pedestrian_action,interesting\n"
+                    + "".join(f"s{i % 3},{i},0,{MAX_STATE + 1 - i},{'SLOW' if i % 2 else 'FAST'},true\n" for i in range(60)))
+    assert main(["fit", str(data), "--out", str(tmp_path / "o"), "--population", "--no-plots", "--skip-first-m", "0"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and "likelihood grid" not in err and len(err.splitlines()) == 1
+    assert f"states must be <= {MAX_STATE} boxes, got {MAX_STATE + 1}" in err
