@@ -17,7 +17,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--u-time", type=float, default=1.0, help="cost of one tick (default 1)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
     parser.add_argument("--out", metavar="TABLE.npz", help="also save the whole table to this .npz file (Solution.load reads it); "
-                        "the name must end in .npz, as numpy would otherwise append it")
+                        "the name must end in .npz, as numpy would otherwise append it. The full table takes "
+                        "32 bytes per state in memory (--size 20000: 12.8 GB); a size beyond the memory available is refused")
     parser.set_defaults(func=run)
 
 

@@ -39,6 +39,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from chicken_traffic import experiment
+    from chicken_traffic.fit.report import json_value
 
     if args.out.suffix.lower() not in (".csv", ".parquet"):
         raise ChickenInputError(f"--out {args.out} must end in .csv or .parquet")
@@ -66,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
     experiment.write_observations(experiment.collect_rows(crossings), args.out)
     summary = experiment.summarise(crossings, config, complete)
     summary_path = args.out.with_suffix(".summary.json")
-    summary_path.write_text(json.dumps(summary, indent=2) + "\n")
+    summary_path.write_text(json.dumps(summary, indent=2, default=json_value) + "\n")  # numpy scalars as their values
     if complete:
         print(experiment.summary_text(summary))
     else:

@@ -92,10 +92,10 @@ def write_fit_outputs(result: FitResult, filter_counts: Mapping[str, int], out_d
 
 def write_json(path: Path, data: Mapping[str, Any]) -> None:
     """``data`` as JSON; numpy scalars and arrays anywhere in it are written as their Python values."""
-    path.write_text(json.dumps(data, indent=2, allow_nan=False, default=_plain) + "\n")
+    path.write_text(json.dumps(data, indent=2, allow_nan=False, default=json_value) + "\n")
 
 
-def _plain(value: Any) -> Any:
+def json_value(value: Any) -> Any:
     """What ``json`` cannot write itself: a numpy scalar (np.bool_ is no bool) or array, as Python values."""
     if isinstance(value, (np.generic, np.ndarray)):
         return value.tolist()
