@@ -100,14 +100,34 @@ game_infos = st.builds(
     player2discrete=int32s, player1yieldprob=doubles, player2yieldprob=doubles, player1_pose=poses, player2_pose=poses,
 )
 
+point2ds = st.builds(m.Point2D, x=doubles, y=doubles)
+yolo_detections = st.builds(
+    m.DetectionArray,
+    header=headers,
+    detections=st.lists(st.builds(
+        m.Detection,
+        class_id=int32s, class_name=texts, score=doubles, id=texts,
+        bbox=st.builds(m.BoundingBox2D, center=st.builds(m.Pose2D, position=point2ds, theta=doubles), size=st.builds(m.Vector2, x=doubles, y=doubles)),
+        bbox3d=st.builds(m.YoloBoundingBox3D, center=poses, size=vectors, frame_id=texts),
+        velocity=twists, trajectory=poses,
+        mask=st.builds(m.Mask, height=int32s, width=int32s, data=st.lists(point2ds, max_size=3)),
+        keypoints=st.builds(m.KeyPoint2DArray, data=st.lists(st.builds(m.KeyPoint2D, id=int32s, point=point2ds, score=doubles), max_size=3)),
+        keypoints3d=st.builds(m.KeyPoint3DArray, data=st.lists(st.builds(m.KeyPoint3D, id=int32s, point=points, score=doubles), max_size=3),
+                              frame_id=texts),
+    ), max_size=3),
+)
+odometries = st.builds(m.Odometry, header=headers, child_frame_id=texts, pose=covariances,
+                       twist=st.builds(m.TwistWithCovariance, twist=twists, covariance=st.lists(doubles, min_size=36, max_size=36)))
+
 diagnostic_arrays = st.builds(m.DiagnosticArray, header=headers, status=st.lists(st.builds(
     m.DiagnosticStatus, level=st.integers(0, 255), name=texts, message=texts, hardware_id=texts,
     values=st.lists(st.builds(m.KeyValue, key=texts, value=texts), max_size=4)), max_size=3))
 
 
-@pytest.mark.parametrize("strategy", [twists, paths, pose_stamped, detections, markers, game_infos, people, diagnostic_arrays],
+@pytest.mark.parametrize("strategy", [twists, paths, pose_stamped, detections, markers, game_infos, people, diagnostic_arrays,
+                                      yolo_detections, odometries],
                          ids=["Twist", "Path", "PoseWithCovarianceStamped", "Detection3DArray", "Marker", "GameInfo", "People",
-                              "DiagnosticArray"])
+                              "DiagnosticArray", "yolov8 DetectionArray", "Odometry"])
 @given(data=st.data())
 def test_cdr_bytes_equal_rosbags(strategy, data):
     assert_same_wire(data.draw(strategy))
@@ -172,3 +192,49 @@ def test_game_info_is_the_pods_definition():
         "header", "game_played", "yielding", "player1discrete", "player2discrete",
         "player1yieldprob", "player2yieldprob", "player1_pose", "player2_pose",
     ]
+
+
+def test_yolov8_types_are_the_pods_fork():
+    """The pod's yolov8_msgs, field for field in wire order as its fork defines them (velocity and trajectory added to
+    upstream's Detection), written out here independently of the .msg files and the classes; DDS names as rmw's."""
+    store = typestore()
+    expected = {
+        "DetectionArray": ["header", "detections"],
+        "Detection": ["class_id", "class_name", "score", "id", "bbox", "bbox3d", "velocity", "trajectory", "mask", "keypoints", "keypoints3d"],
+        "BoundingBox2D": ["center", "size"], "Pose2D": ["position", "theta"], "Point2D": ["x", "y"], "Vector2": ["x", "y"],
+        "BoundingBox3D": ["center", "size", "frame_id"], "Mask": ["height", "width", "data"], "KeyPoint2DArray": ["data"],
+        "KeyPoint2D": ["id", "point", "score"], "KeyPoint3DArray": ["data", "frame_id"], "KeyPoint3D": ["id", "point", "score"],
+    }
+    for name, names in expected.items():
+        assert [field for field, _ in store.fielddefs[f"yolov8_msgs/msg/{name}"][1]] == names, name
+    kinds = dict(store.fielddefs["yolov8_msgs/msg/Detection"][1])
+    assert kinds["velocity"][1] == "geometry_msgs/msg/Twist" and kinds["trajectory"][1] == "geometry_msgs/msg/Pose"
+    assert kinds["bbox3d"][1] == "yolov8_msgs/msg/BoundingBox3D" and kinds["class_id"][1][0] == "int32"
+    assert m.DetectionArray.__idl_typename__ == "yolov8_msgs::msg::dds_::DetectionArray_"
+    assert m.YoloBoundingBox3D.__idl_typename__ == "yolov8_msgs::msg::dds_::BoundingBox3D_"
+    assert m.Odometry.__idl_typename__ == "nav_msgs::msg::dds_::Odometry_"
+
+
+def test_a_yolov8_detection_by_hand():
+    """One Detection's first bytes laid out by hand from the CDR rules, independently of both serializers."""
+    detection = m.Detection(class_id=0, class_name="person", score=0.5, id="7")
+    data = m.DetectionArray(m.Header(m.Time(1, 2), "map"), [detection]).serialize()
+    expected_start = bytes.fromhex(
+        "00010000"  # encapsulation
+        "01000000 02000000"  # stamp
+        "04000000 6d617000"  # frame_id "map"
+        "01000000"  # one detection
+        "00000000"  # class_id 0
+        "07000000 706572736f6e00 0000000000"  # class_name "person" ends at payload byte 35: 5 bytes pad the double to 40
+        "000000000000e03f"  # score 0.5
+        "02000000 3700"  # id "7"
+    )
+    assert data.startswith(expected_start)
+    assert_same_wire(m.DetectionArray(m.Header(m.Time(1, 2), "map"), [detection]))
+
+
+@pytest.mark.parametrize(("dds", "ros"), [("yolov8_msgs::msg::dds_::DetectionArray_", "yolov8_msgs/msg/DetectionArray"),
+                                          ("vision_msgs::msg::dds_::Detection3DArray_", "vision_msgs/msg/Detection3DArray"),
+                                          ("SomeVendorType", "SomeVendorType")])
+def test_dds_type_names_read_as_ros_names(dds, ros):
+    assert m.ros_name_of_dds_type(dds) == ros

@@ -9,6 +9,9 @@ the ``.msg`` definitions of ROS 2 Humble (identical on the wire in Jazzy and Kil
 ``GameInfo`` is the pod's ``pod2_msgs/msg/GameInfo`` (``msg/GameInfo.msg`` beside this file);
 ``People`` is ``people_msgs/msg/People`` (wg-perception/people), tracked people with velocities.
 ``DiagnosticArray`` is ROS's standard ``diagnostic_msgs/msg/DiagnosticArray`` (``byte`` is IDL ``octet``).
+``DetectionArray`` is the pod's ``yolov8_msgs/msg/DetectionArray`` (its fork of yolov8_ros, whose
+``Detection`` adds ``velocity`` and ``trajectory`` to upstream's fields; ``msg/yolov8_msgs/``); its
+``BoundingBox3D`` is :class:`YoloBoundingBox3D` here, beside vision_msgs' own. ``Odometry`` is nav_msgs'.
 """
 
 # No `from __future__ import annotations`: cyclonedds resolves field types from live annotations.
@@ -140,6 +143,106 @@ class Detection3DArray(IdlStruct, typename="vision_msgs::msg::dds_::Detection3DA
 
 
 @dataclass
+class Point2D(IdlStruct, typename="yolov8_msgs::msg::dds_::Point2D_"):
+    x: t.float64 = 0.0
+    y: t.float64 = 0.0
+
+
+@dataclass
+class Vector2(IdlStruct, typename="yolov8_msgs::msg::dds_::Vector2_"):
+    x: t.float64 = 0.0
+    y: t.float64 = 0.0
+
+
+@dataclass
+class Pose2D(IdlStruct, typename="yolov8_msgs::msg::dds_::Pose2D_"):
+    position: Point2D = field(default_factory=Point2D)
+    theta: t.float64 = 0.0
+
+
+@dataclass
+class BoundingBox2D(IdlStruct, typename="yolov8_msgs::msg::dds_::BoundingBox2D_"):
+    center: Pose2D = field(default_factory=Pose2D)
+    size: Vector2 = field(default_factory=Vector2)
+
+
+@dataclass
+class YoloBoundingBox3D(IdlStruct, typename="yolov8_msgs::msg::dds_::BoundingBox3D_"):
+    center: Pose = field(default_factory=Pose)
+    size: Vector3 = field(default_factory=Vector3)
+    frame_id: str = ""
+
+
+@dataclass
+class Mask(IdlStruct, typename="yolov8_msgs::msg::dds_::Mask_"):
+    height: t.int32 = 0
+    width: t.int32 = 0
+    data: t.sequence[Point2D] = field(default_factory=list)
+
+
+@dataclass
+class KeyPoint2D(IdlStruct, typename="yolov8_msgs::msg::dds_::KeyPoint2D_"):
+    id: t.int32 = 0
+    point: Point2D = field(default_factory=Point2D)
+    score: t.float64 = 0.0
+
+
+@dataclass
+class KeyPoint2DArray(IdlStruct, typename="yolov8_msgs::msg::dds_::KeyPoint2DArray_"):
+    data: t.sequence[KeyPoint2D] = field(default_factory=list)
+
+
+@dataclass
+class KeyPoint3D(IdlStruct, typename="yolov8_msgs::msg::dds_::KeyPoint3D_"):
+    id: t.int32 = 0
+    point: Point = field(default_factory=Point)
+    score: t.float64 = 0.0
+
+
+@dataclass
+class KeyPoint3DArray(IdlStruct, typename="yolov8_msgs::msg::dds_::KeyPoint3DArray_"):
+    data: t.sequence[KeyPoint3D] = field(default_factory=list)
+    frame_id: str = ""
+
+
+@dataclass
+class Detection(IdlStruct, typename="yolov8_msgs::msg::dds_::Detection_"):
+    """One yolov8 detection; ``id`` is the tracker's id, ``bbox3d.center.position`` the position (in ``bbox3d.frame_id``)."""
+
+    class_id: t.int32 = 0
+    class_name: str = ""
+    score: t.float64 = 0.0
+    id: str = ""
+    bbox: BoundingBox2D = field(default_factory=BoundingBox2D)
+    bbox3d: YoloBoundingBox3D = field(default_factory=YoloBoundingBox3D)
+    velocity: Twist = field(default_factory=Twist)
+    trajectory: Pose = field(default_factory=Pose)
+    mask: Mask = field(default_factory=Mask)
+    keypoints: KeyPoint2DArray = field(default_factory=KeyPoint2DArray)
+    keypoints3d: KeyPoint3DArray = field(default_factory=KeyPoint3DArray)
+
+
+@dataclass
+class DetectionArray(IdlStruct, typename="yolov8_msgs::msg::dds_::DetectionArray_"):
+    header: Header = field(default_factory=Header)
+    detections: t.sequence[Detection] = field(default_factory=list)
+
+
+@dataclass
+class TwistWithCovariance(IdlStruct, typename="geometry_msgs::msg::dds_::TwistWithCovariance_"):
+    twist: Twist = field(default_factory=Twist)
+    covariance: t.array[t.float64, 36] = field(default_factory=lambda: [0.0] * 36)
+
+
+@dataclass
+class Odometry(IdlStruct, typename="nav_msgs::msg::dds_::Odometry_"):
+    header: Header = field(default_factory=Header)
+    child_frame_id: str = ""
+    pose: PoseWithCovariance = field(default_factory=PoseWithCovariance)
+    twist: TwistWithCovariance = field(default_factory=TwistWithCovariance)
+
+
+@dataclass
 class Person(IdlStruct, typename="people_msgs::msg::dds_::Person_"):
     name: str = ""
     position: Point = field(default_factory=Point)
@@ -244,8 +347,16 @@ class DiagnosticArray(IdlStruct, typename="diagnostic_msgs::msg::dds_::Diagnosti
 
 def ros_type_name(message_type: type[IdlStruct]) -> str:
     """The ROS 2 name ``pkg/msg/Name`` of a message class, from its DDS type name."""
-    package, _, name = message_type.__idl_typename__.replace("::", "/").rpartition("/")
-    return f"{package.replace('/dds_', '')}/{name.rstrip('_')}"
+    return ros_name_of_dds_type(message_type.__idl_typename__)
+
+
+def ros_name_of_dds_type(dds_type: str) -> str:
+    """``pkg/msg/Name`` of a DDS type name as rmw_cyclonedds_cpp spells it (``pkg::msg::dds_::Name_``); another
+    name (not a ROS 2 message) is returned as it is."""
+    package, _, name = dds_type.replace("::", "/").rpartition("/")
+    if not package.endswith("/dds_") or not name.endswith("_"):
+        return dds_type
+    return f"{package.removesuffix('/dds_')}/{name.removesuffix('_')}"
 
 
 ROS_TYPES: dict[str, type[IdlStruct]] = {
@@ -253,7 +364,9 @@ ROS_TYPES: dict[str, type[IdlStruct]] = {
     for cls in (Time, Duration, Header, String, ColorRGBA, Point, Vector3, Quaternion, Pose, PoseStamped,
                 PoseWithCovariance, PoseWithCovarianceStamped, Twist, Path, ObjectHypothesis,
                 ObjectHypothesisWithPose, BoundingBox3D, Detection3D, Detection3DArray, Person, People, CompressedImage,
-                UVCoordinate, MeshFile, Marker, GameInfo, KeyValue, DiagnosticStatus, DiagnosticArray)
+                UVCoordinate, MeshFile, Marker, GameInfo, KeyValue, DiagnosticStatus, DiagnosticArray, Point2D, Vector2, Pose2D,
+                BoundingBox2D, YoloBoundingBox3D, Mask, KeyPoint2D, KeyPoint2DArray, KeyPoint3D, KeyPoint3DArray, Detection,
+                DetectionArray, TwistWithCovariance, Odometry)
 }
 """Every message class by its ROS 2 name, e.g. ``"geometry_msgs/msg/Twist"``."""
 

@@ -1,8 +1,8 @@
 """The standard ROS 2 message definitions, from ``rosbags`` plus the ``.msg`` files this package ships.
 
 ``rosbags`` carries the ROS 2 Humble definitions of std_msgs, geometry_msgs, nav_msgs and
-visualization_msgs but not vision_msgs, people_msgs or the pod's pod2_msgs: those are registered
-from ``msg/vision_msgs/*.msg``, ``msg/people_msgs/*.msg`` and ``msg/GameInfo.msg``. Recordings embed the full definitions
+visualization_msgs but not vision_msgs, people_msgs, the pod's yolov8_msgs or its pod2_msgs: those are
+registered from ``msg/vision_msgs/*.msg``, ``msg/people_msgs/*.msg``, ``msg/yolov8_msgs/*.msg`` and ``msg/GameInfo.msg``. Recordings embed the full definitions
 (``ros2msg`` schemas) so Foxglove and ``ros2 bag`` decode them without the packages installed.
 """
 
@@ -16,14 +16,14 @@ MSG_DIR = Path(__file__).parent / "msg"
 
 EXTRA_DEFINITIONS = {
     "pod2_msgs/msg/GameInfo": MSG_DIR / "GameInfo.msg",
-    **{f"{package}/msg/{path.stem}": path for package in ("vision_msgs", "people_msgs") for path in sorted((MSG_DIR / package).glob("*.msg"))},
+    **{f"{package}/msg/{path.stem}": path for package in ("vision_msgs", "people_msgs", "yolov8_msgs") for path in sorted((MSG_DIR / package).glob("*.msg"))},
 }
 """ROS 2 type name -> ``.msg`` file, for the types rosbags does not know."""
 
 
 @cache
 def typestore() -> Any:
-    """A rosbags typestore of ROS 2 Humble with vision_msgs 4, people_msgs and pod2_msgs/GameInfo registered."""
+    """A rosbags typestore of ROS 2 Humble with vision_msgs 4, people_msgs, the pod's yolov8_msgs and pod2_msgs/GameInfo registered."""
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     store = get_typestore(Stores.ROS2_HUMBLE)
