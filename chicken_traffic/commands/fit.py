@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
+import tempfile
 import warnings
 from pathlib import Path
+from types import ModuleType
+from typing import Any
 
 from chicken_traffic.errors import ChickenInputError
 
@@ -78,18 +80,19 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _make_output_directory(out: Path) -> None:
-    """Create ``out``, a directory we can write to (an unwritable parent is an OSError, one line too)."""
+    """Create ``out`` and write a file into it (gone on close): an unwritable place is an OSError now,
+    one line on the command line, not after the fit."""
     if out.exists() and not out.is_dir():
         raise ChickenInputError(f"--out {out} is a file; --out names the output directory")
     out.mkdir(parents=True, exist_ok=True)
-    if not os.access(out, os.W_OK | os.X_OK):
-        raise ChickenInputError(f"--out {out}: the directory is not writable")
+    with tempfile.TemporaryFile(dir=out):
+        pass
 
 
-def _read_warning_of_unknown_columns(fit, data: list[Path], config: dict) -> tuple[list[str], object]:
-    """The observations, and the columns the fit did not know, each warning printed as one stderr line."""
+def _read_warning_of_unknown_columns(fit: ModuleType, data: list[Path], config: dict[str, Any]) -> tuple[list[str], Any]:
+    """The columns the fit did not know, each warning printed as one stderr line, and the observations."""
     with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
+        warnings.simplefilter("always", fit.UnknownColumnsWarning)
         observations = fit.read_observations(data, config)
     unknown: list[str] = []
     for warning in caught:
