@@ -51,7 +51,7 @@ STACK_CELLS = 16_384
 VALUE_LIMIT = 1e300
 """Largest crash penalty and ``u_time`` accepted. The recursion takes differences of differences of
 values as large as the penalty plus ``size * u_time``; below 1e300 they stay finite (floats end at
-1.8e308), and the tables match a 300-digit recursion (tests/test_solver.py)."""
+1.8e308), and the tables match a 700-digit decimal recursion (tests/test_solver.py)."""
 
 DENSE_BYTES = 32
 """Bytes per state of the full tables :attr:`Solution.yield_prob` and :attr:`Solution.value` together
@@ -404,8 +404,8 @@ def solve(u_crash: float | tuple[float, float] = 100.0, size: int = 30, u_time: 
 
     Results are cached by ``(u_crash, u_time)``: a table already solved at this size or larger
     is returned (truncated) without recomputation, since cells depend only on smaller states.
-    Raises :class:`ChickenInputError` (a ``ValueError``) for size < 3, a penalty or u_time that is
-    not finite and > 0.
+    Raises :class:`ChickenInputError` (a ``ValueError``) for size < 3 or a solve larger than the
+    memory available, and for a penalty or u_time outside (0, :data:`VALUE_LIMIT`].
     """
     penalties = _penalty_pair(u_crash)
     u_time = _check_positive("u_time", u_time)
