@@ -54,6 +54,7 @@ def decision_times(pedestrians: int, count: int = 1000) -> list[int]:
 
     config = default_config()
     config["controller"]["seed"] = 0
+    config.update(pedestrian_source="detections", speed_source="commanded")  # the scene's vision_msgs detections, no odometry
     core = ModulatorCore(config)
     start = time.time_ns()
     header = m.Header(m.stamp(start), "map")
@@ -193,7 +194,8 @@ def main() -> None:
 
     os.environ["CYCLONEDDS_URI"] = loopback_config()
     recording = Path(tempfile.mkdtemp()) / "bench.mcap"
-    node = [sys.executable, "-m", "chicken_traffic.cli", "ros-bridge", "--quiet", "--domain-id", str(args.domain_id), "--duration", str(lifetime), "--seed", "0"]
+    node = [sys.executable, "-m", "chicken_traffic.cli", "ros-bridge", "--quiet", "--domain-id", str(args.domain_id), "--duration", str(lifetime), "--seed", "0",
+            "--set", "pedestrian_source=detections", "--set", "speed_source=commanded"]  # the client's vision_msgs scene, no odometry
     variants = [
         ("relay (baseline)", [sys.executable, __file__, "--relay", "--domain-id", str(args.domain_id), "--seconds", str(args.seconds)], False),
         ("node", node, True),

@@ -61,6 +61,13 @@ def test_yaml_then_overrides(tmp_path):
     ("stamp_tolerance.skew=1", "unknown setting(s) stamp_tolerance.skew"),
     ("watchdog_timeout=0.5", "watchdog_timeout (0.5) must be longer than update_period (0.5)"),
     ("pedestrian_radius=true", "pedestrian_radius must be a number > 0"),
+    ("pedestrian_source=vision", "pedestrian_source must be one of yolov8, detections, people"),
+    ("pedestrian_class_names=person", "pedestrian_class_names must be a list of class names"),
+    ("speed_source=wheels", "speed_source must be one of odometry, commanded"),
+    ("odom_timeout=0", "odom_timeout must be a number > 0"),
+    ("speed_slop=-1", "speed_slop must be a number > 0"),
+    ("discovery_timeout=nan", "discovery_timeout must be a number > 0"),
+    ("topics.odom=rtabmap_odom", "topics.odom must be an absolute ROS topic name"),
 ])
 def test_bad_settings_name_what_is_wrong(override, named):
     with pytest.raises(ChickenInputError, match=named.replace("(", r"\(").replace(")", r"\)")):
@@ -187,3 +194,11 @@ def test_without_the_ros_extra_each_command_says_in_one_line_what_to_install(tmp
     result = subprocess.run([sys.executable, "-c", WITHOUT_ROS_EXTRA, *arguments], capture_output=True, text=True, timeout=60)
     assert result.returncode == 2
     assert result.stderr == f"chicken-traffic {command[0]}: error: {missing} is not installed; install it with pip install 'chicken-traffic[ros]'\n"
+
+
+def test_the_pods_stack_is_the_default():
+    """Issue 14: the pod's yolov8_msgs detections and rtabmap odometry, as its own chicken node subscribes them."""
+    config = default_config()
+    assert (config["pedestrian_source"], config["speed_source"], config["pedestrian_class_names"]) == ("yolov8", "odometry", ["person"])
+    assert (config["topics"]["detections"], config["topics"]["detections_speed"], config["topics"]["odom"]) == (
+        "/yolo/detections_3d", "/yolo/detections_speed", "/rtabmap_odom")

@@ -300,7 +300,7 @@ def test_a_stale_track_is_never_less_constraining_than_standing_there_now(x, y, 
     seen(stale, x, y, velocity=(vx, vy))
     later = T0 + int(age * SECOND)
     seen(fresh, x, y, later, velocity=(0.0, 0.0))
-    caps = [core.envelope.decide(pairs_of(core, later), 0.2, 0.2, speed).cap_mps if len(pairs_of(core, later)) else math.inf
+    caps = [core.envelope.decide(pairs_of(core, later), 0.2, 0.2, speed, "commanded").cap_mps if len(pairs_of(core, later)) else math.inf
             for core in (stale, fresh)]
     assert caps[0] <= caps[1]
 
@@ -381,12 +381,16 @@ def test_a_recording_from_before_the_envelope_replays_without_it(tmp_path):
 
     old = default_config()
     old["controller"]["seed"], old["plan_timeout"] = 3, None  # a plan never expired then
-    for key in ("safety", "envelope", "vehicle", "pedestrian_radius", "cmd_vel_timeout", "stamp_tolerance", "watchdog_timeout"):
+    added = ("safety", "envelope", "vehicle", "pedestrian_radius", "cmd_vel_timeout", "stamp_tolerance", "watchdog_timeout",
+             "pedestrian_class_names", "speed_slop", "speed_source", "odom_timeout", "discovery_timeout")  # since then
+    for key in added:
         del old[key]
-    del old["topics"]["diagnostics"]
+    for key in ("diagnostics", "detections_speed", "odom"):
+        del old["topics"][key]
+    old["pedestrian_source"] = "detections"
     defaults = default_config()
-    node = ModulatorCore(merge(old, {"safety": "none", "plan_timeout": math.inf, **{key: defaults[key] for key in (
-        "envelope", "vehicle", "pedestrian_radius", "cmd_vel_timeout", "stamp_tolerance", "watchdog_timeout")}}))
+    node = ModulatorCore(merge(old, {"safety": "none", "plan_timeout": math.inf, "speed_source": "commanded",
+                                     **{key: defaults[key] for key in added if key not in ("safety", "speed_source")}}))
     recorder = McapRecorder(tmp_path / "old.mcap", old)
     topics = old["topics"]
 

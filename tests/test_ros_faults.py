@@ -92,7 +92,8 @@ def faults():
 def drive_a_faulty_node() -> dict:
     domain = next(DOMAINS)
     env = {**os.environ, "CYCLONEDDS_URI": loopback_config(), "PYTHONFAULTHANDLER": "1"}
-    settings = [arg for setting in [f"update_period={PERIOD}", *SETTINGS] for arg in ("--set", setting)]
+    sources = ["pedestrian_source=detections", "speed_source=commanded"]  # vision_msgs, no odometry: test_ros_pod runs the pod's
+    settings = [arg for setting in [f"update_period={PERIOD}", *SETTINGS, *sources] for arg in ("--set", setting)]
     process = subprocess.Popen([sys.executable, "-c", FAULTY_NODE, "ros-bridge", "--domain-id", str(domain), "--duration", "30",
                                 "--seed", "3", *settings], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     peer = Peer(domain)

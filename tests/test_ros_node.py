@@ -37,8 +37,10 @@ def start_node(domain: int, record: Path, duration: float, *extra: str, domain_f
     arguments = ["--domain-id", str(domain)]
     if domain_from_env:
         env["ROS_DOMAIN_ID"], arguments = str(domain), []
+    # vision_msgs detections and no odometry, the sources before the pod's (issue 14; tests/test_ros_pod.py runs those)
+    sources = ["--set", "pedestrian_source=detections", "--set", "speed_source=commanded"]
     command = [sys.executable, "-m", "chicken_traffic.cli", "ros-bridge", *arguments, "--duration", str(duration),
-               "--seed", "3", "--record", str(record), "--set", f"update_period={PERIOD}", *extra]
+               "--seed", "3", "--record", str(record), "--set", f"update_period={PERIOD}", *sources, *extra]
     return subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -291,7 +293,7 @@ def test_people_with_velocities_drive_the_node(tmp_path, monkeypatch):
     process = start_node(domain, record, 4.0, "--set", "pedestrian_source=people")
     peer = Peer(domain)
     try:
-        assert peer.wait_connected(10.0, pedestrians="people")
+        assert peer.wait_connected(10.0, pedestrians=("people",))
         people = m.People(header(), [m.Person("ana", m.Point(0.6, -1.2, 0.0), m.Point(0.0, 0.4, 0.0))])
 
         def game() -> dict | None:

@@ -91,6 +91,7 @@ def test_core_never_raises_and_never_speeds_up(sequence, seed):
     """Arbitrary messages, the envelope on: nothing raises, every output is within nav2's command and the cap."""
     config = default_config()
     config["controller"]["seed"] = seed
+    config.update(pedestrian_source="detections", speed_source="commanded")  # vision_msgs detections, no odometry
     core = ModulatorCore(config)
     now, last_nav2 = T0, m.Twist()
     for kind, dt, frame, message in sequence:
@@ -157,6 +158,7 @@ def test_an_input_silent_past_its_timeout_stops_the_pod(sequence, seed, safety):
     publishes nothing or the zero Twist. Every output is within nav2's command throughout."""
     config = default_config()
     config["controller"]["seed"], config["safety"] = seed, safety
+    config.update(pedestrian_source="detections", speed_source="commanded")  # vision_msgs detections; odometry: test_ros_pod
     core = ModulatorCore(config)
     timeouts = {"pose": config["pose_timeout"], "plan": config["plan_timeout"], "detections": config["perception_timeout"]}
     arrived: dict[str, int | None] = dict.fromkeys(timeouts)  # the latest arrival of a message with an acceptable stamp
@@ -249,6 +251,8 @@ def test_nav2_silence_gets_one_zero_twist_per_silence():
 def make_core(**settings) -> ModulatorCore:
     config = default_config()
     config["controller"]["seed"] = 0
+    # these tests drive vision_msgs detections and no odometry: the sources from before the pod's (issue 14)
+    config.update(pedestrian_source="detections", speed_source="commanded")
     config.update(settings)
     return ModulatorCore(config)
 

@@ -27,14 +27,20 @@ def default_config() -> dict[str, Any]:
             "plan": "/plan",
             "cmd_vel": "/cmd_vel",
             "detections": "/yolo/detections_3d",
+            "detections_speed": "/yolo/detections_speed",
             "people": "/people",
+            "odom": "/rtabmap_odom",
             "cmd_vel_out": "/cmd_vel_chicken_modulated",
             "game_info": "/chicken_game_info",
             "marker": "/chicken_conflict_marker",
             "status": "/chicken_game_status",
             "diagnostics": "/diagnostics",
         },
-        "pedestrian_source": "detections",  # or "people": people_msgs/People, which carries velocities
+        "pedestrian_source": "yolov8",  # the pod's yolov8_msgs/DetectionArray; or "detections" (vision_msgs) or "people" (people_msgs)
+        "pedestrian_class_names": ["person"],  # yolov8 class_name values that are pedestrians; empty: every detection
+        "speed_slop": 0.5,  # s; a /yolo/detections_speed velocity pairs with a detection of its id stamped this close (the pod's synchroniser's slop), else the velocity is estimated
+        "speed_source": "odometry",  # the envelope's pod speed: /rtabmap_odom's measured speed; or "commanded": the node's last output
+        "odom_timeout": 0.5,  # s; older odometry (or none, or rtabmap's lost-odometry message) stops the pod
         "map_frame": "map",
         "update_period": 0.5,  # s between decisions; a decision holds until the next
         "pedestrian_timeout": 1.0,  # s; an older track: no game (FAST)
@@ -46,10 +52,11 @@ def default_config() -> dict[str, Any]:
             "future": 0.2,  # clocks of different machines disagree a little (chrony keeps them within ms)
             "past": 1.0,  # the detector's and localisation's latency; an older measurement is stale already
         },
+        "discovery_timeout": 5.0,  # s after start-up; a subscribed topic still without a publisher of its type then: one ERROR, in the status and /diagnostics
         "watchdog_timeout": 1.5,  # s without a decision tick: the watchdog publishes a stop and an ERROR diagnostic
         "velocity_smoothing": 0.5,  # weight of the newest velocity estimate (1 = no smoothing)
         "track_gate": 1.0,  # m; a detection without an id continues the nearest anonymous track this close
-        "pedestrian_classes": [],  # hypothesis class_ids that are pedestrians; empty: every detection
+        "pedestrian_classes": [],  # vision_msgs hypothesis class_ids that are pedestrians (pedestrian_source: detections); empty: every detection
         "safety": "envelope",  # or "none": the game's command alone (the paper's pure model)
         "envelope": {  # chicken_traffic.safety on the pod (vehicle_io.envelope); placeholders until measured on the pod
             "comfort_decel": 0.5,  # m/s^2, the pod's ordinary braking: the envelope's first choice
@@ -72,14 +79,18 @@ def default_config() -> dict[str, Any]:
     }
 
 
-PEDESTRIAN_SOURCES = ("detections", "people")
-"""detections: vision_msgs/Detection3DArray, velocities estimated per track; people: people_msgs/People with velocities."""
+PEDESTRIAN_SOURCES = ("yolov8", "detections", "people")
+"""yolov8: the pod's yolov8_msgs/DetectionArray, velocities from /yolo/detections_speed (else estimated); detections:
+vision_msgs/Detection3DArray, velocities estimated per track; people: people_msgs/People with velocities."""
+
+SPEED_SOURCES = ("odometry", "commanded")
+"""odometry: the pod's measured speed from nav_msgs/Odometry (stale or missing: a stop); commanded: the node's last output."""
 
 SAFETY_MODES = ("envelope", "none")
 """envelope: the safety envelope caps every command (vehicle_io.envelope); none: the game alone."""
 
 _POSITIVE = ("update_period", "pedestrian_timeout", "perception_timeout", "pose_timeout", "plan_timeout", "cmd_vel_timeout",
-             "watchdog_timeout", "track_gate", "pedestrian_radius", "envelope.comfort_decel", "envelope.max_decel", "vehicle.length",
+             "watchdog_timeout", "odom_timeout", "speed_slop", "discovery_timeout", "track_gate", "pedestrian_radius", "envelope.comfort_decel", "envelope.max_decel", "vehicle.length",
              "vehicle.width")
 _NON_NEGATIVE = ("envelope.stop_margin", "envelope.band_margin", "vehicle.front", "stamp_tolerance.future", "stamp_tolerance.past")
 
@@ -105,9 +116,12 @@ def validate(config: dict[str, Any]) -> dict[str, Any]:
         raise ChickenInputError(f"map_frame must be a non-empty frame id, got {config['map_frame']!r}")
     if config["pedestrian_source"] not in PEDESTRIAN_SOURCES:
         raise ChickenInputError(f"pedestrian_source must be one of {', '.join(PEDESTRIAN_SOURCES)}, got {config['pedestrian_source']!r}")
-    classes = config["pedestrian_classes"]
-    if not (isinstance(classes, list) and all(isinstance(c, str) for c in classes)):
-        raise ChickenInputError(f"pedestrian_classes must be a list of class ids, got {classes!r}")
+    if config["speed_source"] not in SPEED_SOURCES:
+        raise ChickenInputError(f"speed_source must be one of {', '.join(SPEED_SOURCES)}, got {config['speed_source']!r}")
+    for key in ("pedestrian_classes", "pedestrian_class_names"):
+        classes = config[key]
+        if not (isinstance(classes, list) and all(isinstance(c, str) for c in classes)):
+            raise ChickenInputError(f"{key} must be a list of class names (strings), got {classes!r}")
     if not isinstance(config["controller"], dict):
         raise ChickenInputError("controller must be a mapping of ChickenController settings")
     ChickenController(**config["controller"])  # raises ChickenInputError naming a bad setting

@@ -1,7 +1,9 @@
 """The ChickenSpeedModulator's state and decisions, free of any transport (the node, replay and tests share it).
 
-Inputs arrive through ``on_pose``, ``on_plan``, ``on_detections`` (or ``on_people``) and
-``on_cmd_vel`` with the node's clock in integer nanoseconds; ``decide(now_ns)`` runs every update period and its result
+Inputs arrive through ``on_pose``, ``on_plan``, the pedestrians' handler (``on_yolov8`` with
+``on_yolov8_speed``, ``on_detections`` or ``on_people``, by ``pedestrian_source``), ``on_odom``
+and ``on_cmd_vel`` with the node's clock in integer nanoseconds (:meth:`ModulatorCore.inputs` names
+the subscribed ones); ``decide(now_ns)`` runs every update period and its result
 holds until the next one. All game logic is :class:`chicken_traffic.ChickenController`'s.
 
 Several pedestrians: every one's game is played (``decide_batch``) and the pod takes the slowest
@@ -31,9 +33,14 @@ Safety invariants:
 - no pose, a pose older than ``pose_timeout``, no plan, no pedestrian, or pedestrian tracks
   older than ``pedestrian_timeout``: FAST for the game, and ``reason`` says why; without a pose
   or a plan the envelope is ``inactive`` (it cannot place the pod);
+- the envelope's pod speed is, under ``speed_source: odometry`` (the default), the planar norm
+  |(vx, vy)| of the latest odometry's twist: never below its |vx|, the forward speed, whatever the
+  child frame's heading; under ``speed_source: commanded`` the node's last published speed;
 - missing inputs fail safe: until the first decision, and from any decision at which the pose is
-  missing or older than ``pose_timeout``, the plan missing or older than ``plan_timeout``, or no
-  pedestrian message (an empty one counts) arrived for ``perception_timeout``, the node publishes
+  missing or older than ``pose_timeout``, the plan missing or older than ``plan_timeout``, no
+  pedestrian message (an empty one, or one with no pedestrian, counts) arrived for
+  ``perception_timeout``, or (``speed_source: odometry``) the odometry is missing, older than
+  ``odom_timeout`` or rtabmap's lost-odometry message (variance 9999), the node publishes
   the zero Twist for every nav2 command, reversing included, and at every decision while nav2
   speaks (``stopped`` names the input); an input's age is counted from its stamp (or its arrival,
   if later or unstamped), and an age below zero (the clock stepped back past it) counts as stale;
@@ -45,7 +52,12 @@ Safety invariants:
   ``stamp_tolerance.past`` behind it drops the message (one detection at a time), counted in
   ``dropped`` and ``stamp_rejected``; a zero stamp means unstamped: its arrival counts;
 - a malformed message (NaN or infinite values, a path of fewer than two distinct points, a frame
-  other than ``map_frame``) is dropped with one log line and counted; it never raises;
+  other than ``map_frame``) is dropped with one log line and counted; it never raises; a yolov8
+  detection's frame is its ``bbox3d.frame_id``, else the array's header's;
+- a yolov8 pedestrian's velocity is the one ``/yolo/detections_speed`` reported for its tracking id
+  when stamped within ``speed_slop`` of the detection, else estimated from its positions as for
+  vision_msgs: a silent speed topic costs the reported velocities after ``speed_slop``, never the
+  pedestrian;
 - an exception inside the decision code never escapes ``decide``: it is logged, counted in
   ``errors``, and that period is SLOW; one inside the envelope's code makes that period a stop.
 """
@@ -57,6 +69,7 @@ import math
 import secrets
 from collections import Counter
 from dataclasses import asdict, dataclass, replace
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -64,7 +77,7 @@ import numpy as np
 from chicken_traffic.controller import FAST, SLOW, BatchDecision, ChickenController
 from chicken_traffic.safety import FREE, slowest_per_agent
 from vehicle_io.envelope import FAILED, INACTIVE, OFF, STOPPING, EnvelopeStatus, PodEnvelope
-from vehicle_io.messages import Detection3D, Detection3DArray, Path, People, PoseWithCovarianceStamped, Twist, stamp_ns
+from vehicle_io.messages import Detection3D, Detection3DArray, DetectionArray, Odometry, Path, People, Point, PoseWithCovarianceStamped, Twist, stamp_ns
 from vehicle_io.modulation import forward_speed, is_finite_twist, modulate
 from vehicle_io.tracking import PedestrianTracker, Track
 
@@ -80,9 +93,13 @@ NO_PEDESTRIAN = "no-pedestrian"
 PEDESTRIAN_TIMEOUT = "pedestrian-timeout"
 NO_PERCEPTION = "no-perception"
 PERCEPTION_TIMEOUT = "perception-timeout"
+NO_ODOMETRY = "no-odometry"
+ODOMETRY_TIMEOUT = "odometry-timeout"
 ERROR = "error"
 
 SECOND = 1_000_000_000
+LOST_VARIANCE = 9999.0
+"""rtabmap's odometry publishes this variance (its BAD_COVARIANCE), zeros elsewhere, when it has lost track."""
 
 
 @dataclass(frozen=True)
@@ -160,6 +177,21 @@ class ModulatorCore:
         driver moves only on this node's output, so 0 before the first."""
         self.held: Twist | None = None
         """The command the latest decision publishes itself (a brake or a stop), else None."""
+        self.odometry: _Stamped | None = None
+        """The pod's latest measured planar speed (m/s) and when it was measured."""
+        self.reported_velocities: dict[str, _Stamped] = {}
+        """/yolo/detections_speed's latest velocity per tracking id, with when it was measured."""
+
+    def inputs(self) -> dict[str, tuple[type, Callable[[Any, int], bool]]]:
+        """The subscribed inputs but nav2's cmd_vel: topic key of the configuration -> (message type, handler)."""
+        source = self.config["pedestrian_source"]
+        pedestrians: dict[str, tuple[type, Callable[[Any, int], bool]]] = {
+            "yolov8": {"detections": (DetectionArray, self.on_yolov8), "detections_speed": (DetectionArray, self.on_yolov8_speed)},
+            "detections": {"detections": (Detection3DArray, self.on_detections)},
+            "people": {"people": (People, self.on_people)},
+        }[source]
+        odometry = {"odom": (Odometry, self.on_odom)} if self.config["speed_source"] == "odometry" else {}
+        return {"pose": (PoseWithCovarianceStamped, self.on_pose), "plan": (Path, self.on_plan), **pedestrians, **odometry}
 
     @property
     def seed(self) -> int:
@@ -226,64 +258,122 @@ class ModulatorCore:
         return True
 
     def on_detections(self, message: Detection3DArray, now_ns: int) -> bool:
-        """Update the pedestrian tracks; malformed detections are dropped one by one.
+        """Update the pedestrian tracks from vision_msgs; malformed detections are dropped one by one.
 
-        False when the message, or every detection in it, was dropped or is not a pedestrian.
+        False when the message, or every pedestrian detection in it, was dropped.
         """
         array_stamp = stamp_ns(message.header.stamp)
         if not (self._frame_ok("detections", message.header.frame_id) and self._stamp_ok("detections", array_stamp, now_ns)):
             return False
-        dropped = self.dropped["detections"]
-        by_stamp: dict[int, list[tuple[str, float, float]]] = {}
+        classes = self.config["pedestrian_classes"]
+        candidates = [
+            (stamp_ns(d.header.stamp) or array_stamp, self._position("detections", d.id, d.header.frame_id or self.config["map_frame"], d.bbox.center.position), None)
+            for d in message.detections if not classes or any(result.hypothesis.class_id in classes for result in d.results)
+        ]
+        return self._track("detections", candidates, array_stamp, now_ns)
+
+    def on_yolov8(self, message: DetectionArray, now_ns: int) -> bool:
+        """Update the tracks from the pod's yolov8_msgs on /yolo/detections_3d: ``bbox3d.center.position`` of each
+        detection whose ``class_name`` is a pedestrian's, its velocity paired from /yolo/detections_speed by tracking
+        ``id`` (see the invariants); False when the message, or every pedestrian detection in it, was dropped."""
+        array_stamp = stamp_ns(message.header.stamp)
+        if not self._stamp_ok("detections", array_stamp, now_ns):
+            return False
+        measured = self._measured(array_stamp, now_ns)
+        names = self.config["pedestrian_class_names"]
+        candidates = [
+            (array_stamp, self._position("detections", d.id, d.bbox3d.frame_id or message.header.frame_id, d.bbox3d.center.position),
+             self._reported_velocity(d.id, measured))
+            for d in message.detections if not names or d.class_name in names
+        ]
+        return self._track("detections", candidates, array_stamp, now_ns)
+
+    def on_yolov8_speed(self, message: DetectionArray, now_ns: int) -> bool:
+        """Keep the velocity /yolo/detections_speed reports per tracking id (``velocity.linear``, in the detection's frame,
+        which must be the map frame); False when nothing in the message was taken."""
+        stamp = stamp_ns(message.header.stamp)
+        if not self._stamp_ok("detections_speed", stamp, now_ns):
+            return False
+        measured = self._measured(stamp, now_ns)
+        taken = 0
         for detection in message.detections:
-            observation = self._observation(detection)
-            own_stamp = stamp_ns(detection.header.stamp) or array_stamp
-            if observation is not None and self._stamp_ok("detections", own_stamp, now_ns):
-                by_stamp.setdefault(self._measured(own_stamp, now_ns), []).append(observation)
-        for measured_ns, observations in by_stamp.items():
-            self.tracker.update(observations, measured_ns, measured_ns)
-        if self.dropped["detections"] == dropped:  # a clean report: who is missing from it may be gone
-            self.tracker.forget(now_ns)
-        reported = bool(by_stamp) or not message.detections
-        if reported:
-            self.perception_seen_ns = self._measured(array_stamp, now_ns)
-        return reported
+            velocity = detection.velocity.linear
+            if not detection.id or not self._frame_ok("detections_speed", detection.bbox3d.frame_id or message.header.frame_id):
+                continue
+            if not (math.isfinite(velocity.x) and math.isfinite(velocity.y)):
+                self._drop("detections_speed", f"detection {detection.id!r} has a NaN or infinite velocity")
+                continue
+            self.reported_velocities[detection.id] = _Stamped((velocity.x, velocity.y), measured)
+            taken += 1
+        horizon = now_ns - int(10 * self.config["pedestrian_timeout"] * SECOND)  # the table stays small, as the tracker's
+        self.reported_velocities = {key: v for key, v in self.reported_velocities.items() if v.seen_ns >= horizon}
+        return taken > 0
+
+    def _reported_velocity(self, track_id: str, measured_ns: int) -> tuple[float, float] | None:
+        """The velocity /yolo/detections_speed reported for ``track_id`` within ``speed_slop`` of ``measured_ns``, else None."""
+        reported = self.reported_velocities.get(track_id) if track_id else None
+        if reported is None or abs(reported.seen_ns - measured_ns) > self.config["speed_slop"] * SECOND:
+            return None
+        return reported.value
 
     def on_people(self, message: People, now_ns: int) -> bool:
         """Update the tracks from people_msgs/People, whose velocities are used as they are; False when all are dropped."""
         stamp = stamp_ns(message.header.stamp)
         if not (self._frame_ok("people", message.header.frame_id) and self._stamp_ok("people", stamp, now_ns)):
             return False
-        measured = self._measured(stamp, now_ns)
-        observations, velocities = [], []
+        candidates = []
         for person in message.people:
-            values = (person.position.x, person.position.y, person.velocity.x, person.velocity.y)
-            if not all(math.isfinite(v) for v in values):
+            observation, velocity = (person.name, person.position.x, person.position.y), (person.velocity.x, person.velocity.y)
+            if not all(math.isfinite(v) for v in (*observation[1:], *velocity)):
                 self._drop("people", f"person {person.name!r} has NaN or infinite values")
-                continue
-            observations.append((person.name, person.position.x, person.position.y))
-            velocities.append((person.velocity.x, person.velocity.y))
-        if observations:
-            self.tracker.update(observations, measured, measured, velocities)
-        if len(observations) == len(message.people):  # a clean report: who is missing from it may be gone
+                observation = None
+            candidates.append((stamp, observation, velocity))
+        return self._track("people", candidates, stamp, now_ns)
+
+    def _position(self, topic: str, track_id: str, frame_id: str, position: Point) -> tuple[str, float, float] | None:
+        """``(id, x, y)`` of a pedestrian in ``frame_id``, or None (dropped and counted) for another frame or a non-finite position."""
+        if not self._frame_ok(topic, frame_id):
+            return None
+        if not (math.isfinite(position.x) and math.isfinite(position.y)):
+            self._drop(topic, f"detection {track_id!r} has NaN or infinite coordinates")
+            return None
+        return track_id, position.x, position.y
+
+    def _track(self, topic: str, candidates: list[tuple[int, tuple[str, float, float] | None, tuple[float, float] | None]],
+               array_stamp: int, now_ns: int) -> bool:
+        """Update the tracks with one message's pedestrians: ``(stamp, (id, x, y) or None if dropped, velocity or None)``
+        each, a stamp outside ``stamp_tolerance`` dropping that one; True when perception reported (see the invariants)."""
+        dropped = self.dropped[topic]
+        by_stamp: dict[int, tuple[list[tuple[str, float, float]], list[tuple[float, float] | None]]] = {}
+        for own_stamp, observation, velocity in candidates:
+            if observation is not None and self._stamp_ok(topic, own_stamp, now_ns):
+                observations, velocities = by_stamp.setdefault(self._measured(own_stamp, now_ns), ([], []))
+                observations.append(observation)
+                velocities.append(velocity)
+        for measured_ns, (observations, velocities) in by_stamp.items():
+            self.tracker.update(observations, measured_ns, measured_ns, velocities)
+        if self.dropped[topic] == dropped:  # a clean report: who is missing from it may be gone
             self.tracker.forget(now_ns)
-        reported = bool(observations) or not message.people
+        reported = bool(by_stamp) or not candidates
         if reported:
-            self.perception_seen_ns = measured
+            self.perception_seen_ns = self._measured(array_stamp, now_ns)
         return reported
 
-    def _observation(self, detection: Detection3D) -> tuple[str, float, float] | None:
-        """``(id, x, y)`` of a pedestrian detection, or None for another class or a malformed one."""
-        classes = self.config["pedestrian_classes"]
-        if classes and not any(result.hypothesis.class_id in classes for result in detection.results):
-            return None
-        if detection.header.frame_id and not self._frame_ok("detections", detection.header.frame_id):
-            return None
-        position = detection.bbox.center.position
-        if not (math.isfinite(position.x) and math.isfinite(position.y)):
-            self._drop("detections", f"detection {detection.id!r} has NaN or infinite coordinates")
-            return None
-        return detection.id, position.x, position.y
+    def on_odom(self, message: Odometry, now_ns: int) -> bool:
+        """Keep the pod's measured planar speed from nav_msgs/Odometry; False (dropped, counted) when not finite,
+        rtabmap's lost-odometry message, or stamped outside ``stamp_tolerance``."""
+        linear = message.twist.twist.linear
+        if not (math.isfinite(linear.x) and math.isfinite(linear.y)):
+            self._drop("odom", "NaN or infinite values")
+            return False
+        if message.pose.covariance[0] >= LOST_VARIANCE or message.twist.covariance[0] >= LOST_VARIANCE:
+            self._drop("odom", f"odometry lost (variance {LOST_VARIANCE:g}, rtabmap's null odometry)")
+            return False
+        stamp = stamp_ns(message.header.stamp)
+        if not self._stamp_ok("odom", stamp, now_ns):
+            return False
+        self.odometry = _Stamped(math.hypot(linear.x, linear.y), self._measured(stamp, now_ns))
+        return True
 
     def on_cmd_vel(self, command: Twist, now_ns: int) -> Twist | None:
         """nav2's command (taken at ``now_ns``) modulated by the current decision and capped by the envelope; the zero
@@ -332,6 +422,8 @@ class ModulatorCore:
             return reason
         if not self._fresh(self.perception_seen_ns, self.config["perception_timeout"], now_ns):
             return NO_PERCEPTION if self.perception_seen_ns is None else PERCEPTION_TIMEOUT
+        if self.config["speed_source"] == "odometry" and not self._fresh(self.odometry and self.odometry.seen_ns, self.config["odom_timeout"], now_ns):
+            return NO_ODOMETRY if self.odometry is None else ODOMETRY_TIMEOUT
         return None
 
     def _held(self) -> Twist | None:
@@ -426,7 +518,9 @@ class ModulatorCore:
             return EnvelopeStatus(FREE, message="no pedestrian's path meets the plan")
         # the fastest the pod may be asked for before the next decision: its FAST speed, or nav2's if faster
         desired = max(self.controller.config.vehicle_fast_speed, 0.0 if self.nav2 is None else forward_speed(self.nav2))
-        return self.envelope.decide(pairs, desired * multiplier, desired, self.commanded_speed)
+        if self.config["speed_source"] == "odometry":  # a missing one stops the pod at this decision (_missing_input)
+            return self.envelope.decide(pairs, desired * multiplier, desired, self.odometry.value if self.odometry else 0.0, "odometry")
+        return self.envelope.decide(pairs, desired * multiplier, desired, self.commanded_speed, "commanded")
 
 
 def _binding_game(batch: BatchDecision, multiplier: float) -> int:

@@ -32,10 +32,10 @@ back, ``vehicle.length`` behind the front, has left it. A walking pedestrian who
 plan nowhere ahead and who is outside the band is no pair: its heading is trusted for one period,
 and the next decision sees it turn.
 
-The pod's speed is its last commanded one (``speed_source = "commanded"``): the motor driver takes
-this node's output, so the pod moves no faster than the node last told it (under a feasible ramp, the
-envelope's own braking). The node has no odometry yet; issue 14 adds ``/rtabmap_odom``, the measured
-speed then replaces it.
+The pod's speed is its measured one (``speed_source: odometry``, the default): the planar norm of
+``/rtabmap_odom``'s twist, given by the core. Under ``speed_source: commanded`` it is the node's last
+commanded one: the motor driver takes this node's output, so the pod moves no faster than the node
+last told it (under a feasible ramp, the envelope's own braking).
 """
 
 from __future__ import annotations
@@ -57,8 +57,6 @@ OFF, INACTIVE, FAILED = "off", "inactive", "error"
 an exception in the envelope's code (a stop for that period)."""
 STOPPING = (BRAKE, EMERGENCY, FAILED)
 """States in which every decision publishes the capped command itself, whether nav2 sends one or not."""
-SPEED_SOURCE = "commanded"
-"""Where the pod's speed comes from: its last published command (no odometry yet, see issue 14)."""
 MIN_SPEED_MPS = 1e-6
 """A pod speed below this counts as standing (and keeps subnormal numbers out of the envelope's arithmetic)."""
 MIN_SIN = 0.05
@@ -231,9 +229,10 @@ class PodEnvelope:
         distance = np.maximum(pairs.vehicle_distance - pairs.zone_growth, np.minimum(pairs.vehicle_distance, reach))
         return distance, pairs.vehicle_distance + pairs.clear_length + pairs.zone_growth - distance
 
-    def decide(self, pairs: Pairs, command: float, desired: float, speed: float) -> EnvelopeStatus:
+    def decide(self, pairs: Pairs, command: float, desired: float, speed: float, speed_source: str) -> EnvelopeStatus:
         """The envelope on every pair and the pod's one cap: the slowest, a committed pod clearing
-        (:func:`chicken_traffic.safety.slowest_per_agent`); the binding pair describes it."""
+        (:func:`chicken_traffic.safety.slowest_per_agent`); the binding pair describes it. ``speed`` is the pod's,
+        from ``speed_source`` (``odometry`` or ``commanded``)."""
         speed = speed if speed >= MIN_SPEED_MPS else 0.0
         distance, clear = self.zone(pairs, speed)
         decided = envelope(command, desired, distance, clear, speed, pairs.near, pairs.far, pairs.walk, self.pedestrian_fast_speed,
@@ -249,7 +248,7 @@ class PodEnvelope:
             track=str(pairs.track[i]), vehicle_distance_m=_number(distance[i]), clear_length_m=_number(clear[i]),
             pedestrian_near_m=_number(pairs.near[i]), pedestrian_far_m=_number(pairs.far[i]),
             pedestrian_inside=bool(decided.pedestrian_inside[i]), can_stop=bool(decided.can_stop[i]), stale=bool(pairs.stale[i]),
-            vehicle_speed_mps=float(speed), speed_source=SPEED_SOURCE, pairs=len(pairs),
+            vehicle_speed_mps=float(speed), speed_source=speed_source, pairs=len(pairs),
         )
 
 

@@ -17,20 +17,27 @@ from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
 from vehicle_io.config import default_config
-from vehicle_io.messages import Detection3DArray, DiagnosticArray, GameInfo, Marker, Path, People, PoseWithCovarianceStamped, String, Twist
+from vehicle_io.messages import (Detection3DArray, DetectionArray, DiagnosticArray, GameInfo, Marker, Odometry, Path, People, PoseWithCovarianceStamped,
+                                 String, Twist)
 from vehicle_io.transport_cyclone import ROS_DEFAULT_QOS
 
-PEER_WRITES = {"pose": PoseWithCovarianceStamped, "plan": Path, "detections": Detection3DArray, "people": People, "cmd_vel": Twist}
+PEER_WRITES = {"pose": PoseWithCovarianceStamped, "plan": Path, "detections": Detection3DArray, "people": People, "cmd_vel": Twist,
+               "odom": Odometry}
+YOLOV8_WRITES = {"detections": DetectionArray, "detections_speed": DetectionArray}
+"""With ``yolov8=True`` the detector is the pod's: these replace the vision_msgs writer on /yolo/detections_3d."""
+PEDESTRIAN_KEYS = ("detections", "detections_speed", "people")
 PEER_READS = {"cmd_vel_out": Twist, "game_info": GameInfo, "marker": Marker, "status": String, "diagnostics": DiagnosticArray}
 
 
 class Peer:
-    """Writers for the node's inputs and readers for its outputs on domain ``domain_id``."""
+    """Writers for the node's inputs (the pod's yolov8 detector with ``yolov8``, else vision_msgs) and readers for
+    its outputs on domain ``domain_id``."""
 
-    def __init__(self, domain_id: int, topics: dict[str, str] | None = None) -> None:
+    def __init__(self, domain_id: int, topics: dict[str, str] | None = None, yolov8: bool = False) -> None:
         topics = topics or default_config()["topics"]
         self.participant = DomainParticipant(domain_id)
-        self.writers = {key: self._endpoint(DataWriter, topics[key], kind) for key, kind in PEER_WRITES.items()}
+        writes = {**PEER_WRITES, **YOLOV8_WRITES} if yolov8 else PEER_WRITES
+        self.writers = {key: self._endpoint(DataWriter, topics[key], kind) for key, kind in writes.items()}
         self.readers = {key: self._endpoint(DataReader, topics[key], kind) for key, kind in PEER_READS.items()}
 
     def _endpoint(self, kind: type, topic: str, message_type: type) -> Any:
@@ -48,16 +55,17 @@ class Peer:
         """Every message received on output ``key`` since the last call."""
         return [s for s in self.readers[key].take(N=1000) if not isinstance(s, InvalidSample)]
 
-    def connected(self, pedestrians: str = "detections") -> bool:
-        """True when the node reads our inputs (pedestrians from ``pedestrians``) and we read all its outputs."""
-        inputs = [key for key in PEER_WRITES if key not in ("detections", "people") or key == pedestrians]
+    def connected(self, pedestrians: tuple[str, ...] = ("detections",), odometry: bool = False) -> bool:
+        """True when the node reads our inputs (the pedestrians' keys ``pedestrians``, odometry if ``odometry``) and we read
+        all its outputs."""
+        inputs = [key for key in self.writers if (key not in PEDESTRIAN_KEYS or key in pedestrians) and (key != "odom" or odometry)]
         writers = all(self.writers[key].get_publication_matched_status().current_count > 0 for key in inputs)
         readers = all(r.get_subscription_matched_status().current_count > 0 for r in self.readers.values())
         return writers and readers
 
-    def wait_connected(self, timeout_s: float, pedestrians: str = "detections") -> bool:
-        """Wait up to ``timeout_s`` for discovery to match every endpoint the node has."""
-        return wait_until(lambda: self.connected(pedestrians), timeout_s)
+    def wait_connected(self, timeout_s: float, pedestrians: tuple[str, ...] = ("detections",), odometry: bool = False) -> bool:
+        """Wait up to ``timeout_s`` for discovery to match every endpoint the node has (see :meth:`connected`)."""
+        return wait_until(lambda: self.connected(pedestrians, odometry), timeout_s)
 
     def wait_for(self, key: str, accept: Callable[[Any], bool], timeout_s: float) -> Any | None:
         """The first message on output ``key`` that ``accept`` takes, within ``timeout_s`` (else None)."""

@@ -1,14 +1,16 @@
 """Replay: re-run the decision module over a recording's inputs and compare with its recorded decisions.
 
-The recorded inputs (pose, plan, detections, cmd_vel) are fed to a fresh
+The recorded inputs (pose, plan, the pedestrians' topics, odometry, cmd_vel: those
+:meth:`vehicle_io.core.ModulatorCore.inputs` names for the recorded settings) are fed to a fresh
 :class:`vehicle_io.core.ModulatorCore` with the recorded settings, in the order the node took
 them and with the node's clock as it was; each recorded status message (one per decision) makes
 the replay decide at the same instant. With the recorded seed every decision and every modulated
 command (those a brake or a stop publishes at a decision included) is identical; with another seed
 the geometry, boxes and probabilities still agree and only the drawn actions differ. A recording
 made before the safety envelope existed (its settings have no ``safety``) replays with
-``safety: none``, the fields it never recorded left out of the comparison, and one from when a plan
-never expired (``plan_timeout: null``) with an infinite one. What the node's watchdog published while
+``safety: none``, the fields it never recorded left out of the comparison, one from when a plan
+never expired (``plan_timeout: null``) with an infinite one, and one from before the pod's sources
+(issue 14: no ``speed_source``) with vision_msgs detections and the commanded speed, as it ran. What the node's watchdog published while
 its decision tick stalled is not replayed (the replay has no tick to stall): those commands differ.
 """
 
@@ -26,7 +28,6 @@ from vehicle_io.config import default_config, merge
 from vehicle_io.core import ModulatorCore
 from vehicle_io.recording import CONFIG_METADATA, Recording, message_count, read_recording
 
-INPUTS = ("pose", "plan", "detections", "people")
 DRAWN = ("action", "speed_multiplier")
 """Decision fields that depend on the random draw."""
 
@@ -101,9 +102,10 @@ def replay(path: str | Path, seed: int | None = None, progress: bool = False) ->
                 core = ModulatorCore(config)
                 report = ReplayReport(str(path), core.seed, recorded_seed)
                 keys = {topic: key for key, topic in config["topics"].items()}
+                inputs = core.inputs()
             key = keys.get(message.topic)
-            if key in INPUTS:
-                getattr(core, f"on_{key}")(message.decode(), message.log_time_ns)
+            if key in inputs:
+                inputs[key][1](message.decode(), message.log_time_ns)
             elif key == "cmd_vel_out":
                 last_output = message.decode()
             elif key == "cmd_vel":
@@ -132,9 +134,11 @@ def replay(path: str | Path, seed: int | None = None, progress: bool = False) ->
 
 def _settings(recorded: dict[str, Any]) -> dict[str, Any]:
     """The recorded settings over the defaults; a recording from before the envelope ran without one, one from
-    when a plan never expired (``plan_timeout: null``) with an infinite one."""
+    when a plan never expired (``plan_timeout: null``) with an infinite one, one from before the pod's sources
+    with vision_msgs detections and the commanded speed."""
     before_envelope = {} if "safety" in recorded else {"safety": "none"}
-    config = merge(merge(default_config(), before_envelope), recorded)
+    before_pod = {} if "speed_source" in recorded else {"pedestrian_source": "detections", "speed_source": "commanded"}
+    config = merge(merge(merge(default_config(), before_envelope), before_pod), recorded)
     if config["plan_timeout"] is None:
         config["plan_timeout"] = math.inf
     return config

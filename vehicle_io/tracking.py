@@ -42,17 +42,17 @@ class PedestrianTracker:
         self._anonymous_count = 0
 
     def update(self, observations: list[tuple[str, float, float]], stamp_ns: int, seen_ns: int,
-               velocities: list[tuple[float, float]] | None = None) -> None:
+               velocities: list[tuple[float, float] | None] | None = None) -> None:
         """Add one message's detections: ``(track_id or "", x, y)`` each, measured at ``stamp_ns``.
 
         ``velocities`` (one per observation, from a message that carries them) are taken as
-        they are instead of being estimated.
+        they are instead of being estimated; a None among them is estimated.
         """
         claimed: set[str] = set()
         for index, (track_id, x, y) in enumerate(observations):
             key = track_id or self._anonymous_match(x, y, claimed)
             claimed.add(key)
-            if velocities is None:
+            if velocities is None or velocities[index] is None:
                 self._observe(key, (x, y), stamp_ns, seen_ns)
             else:
                 self.tracks[key] = Track((x, y), velocities[index], stamp_ns, seen_ns)
