@@ -19,6 +19,12 @@ A :class:`TickWatchdog` thread watches the tick: no tick for ``watchdog_timeout`
 ``update_period`` until the tick runs again, it publishes the zero Twist and an ERROR on
 ``/diagnostics``, and every nav2 command meanwhile is answered with the zero Twist: a decision
 that stopped coming never goes on driving the pod.
+
+Type mismatches are loud: a :class:`TopicMonitor` compares, at every decision, the type of every
+publisher discovery reports on a subscribed topic with the node's (on DDS the two never match, and
+the node would hear nothing there without a word), and ERRORs once per problem, in the status's
+``topics`` and on ``/diagnostics``; so does a subscribed topic without a publisher of its type
+``discovery_timeout`` after start-up.
 """
 
 from __future__ import annotations
@@ -30,7 +36,7 @@ from collections.abc import Callable
 from typing import Any, Protocol
 
 from vehicle_io.core import DecisionRecord, ModulatorCore
-from vehicle_io.messages import Detection3DArray, DiagnosticArray, GameInfo, Marker, Path, People, PoseWithCovarianceStamped, String, Twist
+from vehicle_io.messages import DiagnosticArray, GameInfo, Marker, String, Twist, ros_type_name
 from vehicle_io.outputs import conflict_marker, diagnostics, game_info, stalled_tick, status
 from vehicle_io.recording import McapRecorder
 
@@ -44,6 +50,8 @@ class Transport(Protocol):
 
     def publisher(self, topic: str, message_type: type) -> Callable[[Any], None]: ...
     def subscribe(self, topic: str, message_type: type, callback: Callable[[Any], None]) -> None: ...
+    def publisher_types(self, topic: str) -> list[str]:
+        """The ROS 2 type names (``pkg/msg/Name``) of the other participants' publishers on ``topic`` now, one per publisher."""
     def now_ns(self) -> int: ...
     def spin(self, period_s: float, on_tick: Callable[[int], None], duration_s: float | None = None) -> None: ...
     def stop(self) -> None: ...
@@ -101,6 +109,43 @@ class TickWatchdog:
                 log.error("watchdog failed to publish the stop: %s: %s", type(exc).__name__, exc)
 
 
+class TopicMonitor:
+    """Checks every subscribed topic's publishers as discovery reports them, at each decision.
+
+    Invariant: a publisher of another type than the node's on a subscribed topic (DDS never matches the two: the
+    node would hear nothing), and a subscribed topic without a publisher of its type ``discovery_timeout`` after
+    start-up, is a problem named in :attr:`problems` (topic -> sentence, for the status and /diagnostics) and logged
+    once as an ERROR until it clears (logged once more, as INFO).
+    """
+
+    def __init__(self, transport: Transport, expected: dict[str, str], timeout_s: float) -> None:
+        self.transport = transport
+        self.expected = expected
+        """Subscribed topic -> the ROS 2 type the node reads on it."""
+        self.timeout_ns = int(timeout_s * 1e9)
+        self.start_ns = time.monotonic_ns()
+        self.problems: dict[str, str] = {}
+
+    def check(self) -> dict[str, str]:
+        """The problems now (see the invariant); logs the new and the cleared ones."""
+        waited = time.monotonic_ns() - self.start_ns >= self.timeout_ns
+        problems = {}
+        for topic, expected in self.expected.items():
+            seen = self.transport.publisher_types(topic)
+            others = sorted(set(seen) - {expected})
+            if others:
+                problems[topic] = f"type mismatch on {topic}: expected {expected}, a publisher has {', '.join(others)}; DDS does not match them, the node hears nothing there"
+            elif expected not in seen and waited:
+                problems[topic] = f"no publisher on {topic} (expected type {expected}) {self.timeout_ns / 1e9:g} s after start-up"
+        for topic, problem in problems.items():
+            if self.problems.get(topic) != problem:
+                log.error("%s", problem)
+        for topic in set(self.problems) - set(problems):
+            log.info("%s has a publisher of %s now", topic, self.expected[topic])
+        self.problems = problems
+        return problems
+
+
 OUTPUTS = {"cmd_vel_out": Twist, "game_info": GameInfo, "marker": Marker, "status": String, "diagnostics": DiagnosticArray}
 """Published topics (keys of the configuration's ``topics``) and their message types."""
 
@@ -117,13 +162,11 @@ class ChickenSpeedModulator:
         """Exceptions caught outside the decision code (those are counted by the core)."""
         topics = self.config["topics"]
         self._publishers = {key: transport.publisher(topics[key], kind) for key, kind in OUTPUTS.items()}
-        self._subscribe("pose", PoseWithCovarianceStamped, self.core.on_pose)
-        self._subscribe("plan", Path, self.core.on_plan)
-        if self.config["pedestrian_source"] == "people":
-            self._subscribe("people", People, self.core.on_people)
-        else:
-            self._subscribe("detections", Detection3DArray, self.core.on_detections)
-        self._subscribe("cmd_vel", Twist, self._forward)
+        inputs = {**self.core.inputs(), "cmd_vel": (Twist, self._forward)}
+        for key, (message_type, handler) in inputs.items():
+            self._subscribe(key, message_type, handler)
+        self.topics = TopicMonitor(transport, {topics[key]: ros_type_name(kind) for key, (kind, _) in inputs.items()},
+                                   self.config["discovery_timeout"])
         self.watchdog = TickWatchdog(self.config["watchdog_timeout"], self.config["update_period"], self._on_stall)
 
     def _subscribe(self, key: str, message_type: type, handler: Callable[[Any, int], Any]) -> None:
@@ -164,9 +207,11 @@ class ChickenSpeedModulator:
 
     def on_tick(self, now_ns: int) -> DecisionRecord:
         """Decide for the next period; publish a brake's or a stop's command, then GameInfo, the Marker,
-        the status and the diagnostics."""
+        the status and the diagnostics (with the subscribed topics' problems, :class:`TopicMonitor`)."""
         self.watchdog.beat()
         record = self.core.decide(now_ns)
+        problems: dict[str, str] = {}
+        self._guarded("check the subscribed topics' publishers", lambda: problems.update(self.topics.check()))
         frame = self.config["map_frame"]
         lifetime = int(2 * self.config["update_period"] * 1e9)
         held = self.core.held
@@ -174,8 +219,8 @@ class ChickenSpeedModulator:
             **({"cmd_vel_out": lambda: held} if held is not None else {}),
             "game_info": lambda: game_info(record, frame),
             "marker": lambda: conflict_marker(record, frame, lifetime),
-            "status": lambda: status(record),
-            "diagnostics": lambda: diagnostics(record, self.watchdog.stalls),
+            "status": lambda: status(record, problems),
+            "diagnostics": lambda: diagnostics(record, self.watchdog.stalls, problems),
         }
         for key, build in outputs.items():  # each on its own: one failing output does not hide the others
             self._guarded(f"publish {key}", lambda: self._publish(key, build(), now_ns))

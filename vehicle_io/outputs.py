@@ -7,8 +7,9 @@ envelope's. Why no game was played, the error and drop counts and the envelope's
 GameInfo has no field for, go on the status topic as ``std_msgs/String`` holding the
 :class:`~vehicle_io.core.DecisionRecord` as JSON. The envelope's verdict also goes out as ROS's
 standard ``diagnostic_msgs/DiagnosticArray``: the envelope's status first (level by state:
-:data:`LEVELS`), then the inputs' (ERROR while a missing or stale input stops the pod) and the
-decision tick's (its stall count; the watchdog publishes it as ERROR while the tick stalls).
+:data:`LEVELS`), then the inputs' (ERROR while a missing or stale input stops the pod), the
+decision tick's (its stall count; the watchdog publishes it as ERROR while the tick stalls) and the
+subscribed topics' (ERROR for a publisher of another type, or none after ``discovery_timeout``).
 """
 
 from __future__ import annotations
@@ -77,9 +78,11 @@ def conflict_marker(record: DecisionRecord, frame_id: str, lifetime_ns: int) -> 
     )
 
 
-def status(record: DecisionRecord) -> String:
-    """The whole decision, why-no-game and error counts included, as JSON in a ``std_msgs/String``."""
-    return String(json.dumps(record.to_dict()))
+def status(record: DecisionRecord, topics: dict[str, str] | None = None) -> String:
+    """The whole decision, why-no-game and error counts included, and the subscribed ``topics``' problems (topic ->
+    sentence, :class:`vehicle_io.node.TopicMonitor`; not the decision's: replay leaves them out) as JSON in a
+    ``std_msgs/String``."""
+    return String(json.dumps({**record.to_dict(), "topics": topics or {}}))
 
 
 LEVELS = {
@@ -92,6 +95,7 @@ LEVELS = {
 DIAGNOSTIC_NAME = "chicken_speed_modulator: safety envelope"
 INPUTS_NAME = "chicken_speed_modulator: inputs"
 TICK_NAME = "chicken_speed_modulator: decision tick"
+TOPICS_NAME = "chicken_speed_modulator: topics"
 HARDWARE_ID = "chicken_speed_modulator"
 
 
@@ -106,9 +110,9 @@ def _text(value: object) -> str:
     return str(value)
 
 
-def diagnostics(record: DecisionRecord, stalls: int = 0) -> DiagnosticArray:
-    """The envelope's verdict of ``record`` (its message, every field as a key-value), the inputs' state, and the
-    tick's ``stalls`` so far."""
+def diagnostics(record: DecisionRecord, stalls: int = 0, topics: dict[str, str] | None = None) -> DiagnosticArray:
+    """The envelope's verdict of ``record`` (its message, every field as a key-value), the inputs' state, the
+    tick's ``stalls`` so far, and the subscribed ``topics``' problems (ERROR with one key-value per topic, else OK)."""
     verdict = record.envelope
     values = [KeyValue(key, _text(value)) for key, value in asdict(verdict).items() if key != "message"]
     envelope = DiagnosticStatus(level=LEVELS[verdict.state], name=DIAGNOSTIC_NAME, message=verdict.message, hardware_id=HARDWARE_ID, values=values)
@@ -117,7 +121,12 @@ def diagnostics(record: DecisionRecord, stalls: int = 0) -> DiagnosticArray:
         message="inputs fresh" if record.stopped is None else f"stopped: {record.stopped}",
         values=[KeyValue(key, _text(getattr(record, key))) for key in ("stopped", "nav2_silent", "stamp_rejected", "dropped")])
     tick = DiagnosticStatus(level=DiagnosticStatus.OK, name=TICK_NAME, message="running", hardware_id=HARDWARE_ID, values=[KeyValue("stalls", str(stalls))])
-    return DiagnosticArray(header=Header(stamp(record.stamp_ns), ""), status=[envelope, inputs, tick])
+    topics = topics or {}
+    publishers = DiagnosticStatus(
+        level=DiagnosticStatus.ERROR if topics else DiagnosticStatus.OK, name=TOPICS_NAME, hardware_id=HARDWARE_ID,
+        message="; ".join(topics.values()) or "every subscribed topic has a publisher of its type",
+        values=[KeyValue(topic, problem) for topic, problem in topics.items()])
+    return DiagnosticArray(header=Header(stamp(record.stamp_ns), ""), status=[envelope, inputs, tick, publishers])
 
 
 def stalled_tick(now_ns: int, stalled_s: float, stalls: int) -> DiagnosticArray:

@@ -5,6 +5,10 @@ A ROS 2 topic ``/name`` is the DDS topic ``rt/name``; types are named as in
 volatile, keep last 10), so it talks to nodes on ``rmw_cyclonedds_cpp``. The domain is
 ``ROS_DOMAIN_ID`` (0 when unset), as in ROS 2; ``CYCLONEDDS_URI`` is read by Cyclone itself.
 
+:meth:`publisher_types` reads Cyclone's built-in ``DCPSPublication`` topic (every writer discovery
+knows, with its topic and type name), so the node can name a publisher whose type differs from its
+reader's: DDS never matches the two, and says nothing.
+
 Everything runs on the calling thread: :meth:`spin` waits on one WaitSet for data or the next
 timer tick, so callbacks never run concurrently (as in rclpy's single-threaded executor). Ticks
 are scheduled on the monotonic clock; ``now_ns`` (stamps, the node's clock) is the wall clock.
@@ -18,6 +22,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsPublication
 from cyclonedds.core import DDSException, InstanceState, Policy, Qos, ReadCondition, SampleState, ViewState, WaitSet
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.internal import InvalidSample
@@ -27,6 +32,7 @@ from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
 from chicken_traffic.errors import ChickenInputError
+from vehicle_io.messages import ros_name_of_dds_type
 
 log = logging.getLogger("vehicle_io")
 
@@ -79,6 +85,8 @@ class CycloneTransport:
         self._writers: list[DataWriter] = []
         self._conditions: list[ReadCondition] = []
         self._topics: dict[str, Topic] = {}
+        self._publications = BuiltinDataReader(self.participant, BuiltinTopicDcpsPublication)
+        self._alive_publications = ReadCondition(self._publications, SampleState.Any | ViewState.Any | InstanceState.Alive)
         self._stopped = False
 
     def _topic(self, name: str, message_type: type) -> Topic:
@@ -99,6 +107,12 @@ class CycloneTransport:
         self._waitset.attach(condition)
         self._conditions.append(condition)
         self._readers.append((reader, callback))
+
+    def publisher_types(self, topic: str) -> list[str]:
+        """The ROS 2 type names of the other participants' writers on ``topic`` that discovery knows alive now."""
+        own = self.participant.guid
+        alive = self._publications.read(N=4096, condition=self._alive_publications)
+        return [ros_name_of_dds_type(p.type_name) for p in alive if p.topic_name == "rt" + topic and p.participant_key != own]
 
     @staticmethod
     def now_ns() -> int:
@@ -160,7 +174,8 @@ class CycloneTransport:
         """
         for condition in self._conditions:
             self._waitset.detach(condition)
-        entities = [*self._conditions, *(reader for reader, _ in self._readers), *self._writers, self._waitset, *self._topics.values(), self.participant]
+        entities = [*self._conditions, *(reader for reader, _ in self._readers), *self._writers, self._alive_publications, self._publications,
+                    self._waitset, *self._topics.values(), self.participant]
         for entity in entities:
             entity.__del__()  # dds_delete now; the later __del__ of the Python object is then a no-op
         self._conditions, self._readers, self._writers, self._topics = [], [], [], {}

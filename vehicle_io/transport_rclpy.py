@@ -40,6 +40,11 @@ class RclpyTransport:
         ros_type = self._get_message(ros_type_name(message_type))
         self.node.create_subscription(ros_type, topic, lambda data: callback(message_type.deserialize(data)), self._qos, raw=True)
 
+    def publisher_types(self, topic: str) -> list[str]:
+        """The types of the other nodes' publishers on ``topic``, from the ROS graph (rmw's discovery)."""
+        own = (self.node.get_name(), self.node.get_namespace())
+        return [info.topic_type for info in self.node.get_publishers_info_by_topic(topic) if (info.node_name, info.node_namespace) != own]
+
     @staticmethod
     def now_ns() -> int:
         return time.time_ns()
