@@ -285,6 +285,32 @@ def select_equilibrium(
     return p, q
 
 
+NEAR_FAST_FAST = 1e-9
+"""A stage game whose gains from SLOW against FAST are both within this fraction of its entries'
+size is within rounding of (FAST, FAST): see :func:`_near_fast_fast`."""
+
+
+def _largest_magnitude(*entries: np.ndarray) -> np.ndarray:
+    return np.maximum.reduce([np.abs(entry) for entry in entries])
+
+
+def _near_fast_fast(y_gain_vs_slow: np.ndarray, y_gain_vs_fast: np.ndarray, x_gain_vs_slow: np.ndarray,
+                    x_gain_vs_fast: np.ndarray, scale_y: np.ndarray, scale_x: np.ndarray) -> np.ndarray:
+    """Games where each player loses by SLOW against SLOW and gains next to nothing by SLOW against FAST
+    (``|gain| <= NEAR_FAST_FAST * scale``, the entries' largest magnitude).
+
+    Far from the conflict (100 boxes and more) the exact gains against FAST are positive and tiny, the
+    game a Chicken game whose mixed equilibrium yields with probability 1e-13 and less. The values there
+    are about ``u_time * boxes / 2``, so their differences are rounded to ulps of that size (7e-15 at
+    50): a gain can come out 0 or negative, the strict test of :func:`select_equilibrium` then finds no
+    mixed equilibrium and took a pure (SLOW, FAST), P(SLOW) = 1. The mixed formula, clipped to [0, 1],
+    is the same equilibrium where the signs are right and its limit where rounding flipped them.
+    Degenerate games at special penalties (exact ties near the crash cells) are not near: one gain
+    against FAST is 0 there, the other of the size of ``u_time``."""
+    return ((y_gain_vs_slow < 0) & (x_gain_vs_slow < 0)
+            & (np.abs(y_gain_vs_fast) <= NEAR_FAST_FAST * scale_y) & (np.abs(x_gain_vs_fast) <= NEAR_FAST_FAST * scale_x))
+
+
 def play_stage(
     a00: np.ndarray, a01: np.ndarray, a10: np.ndarray, a11: np.ndarray,
     b00: np.ndarray, b01: np.ndarray, b10: np.ndarray, b11: np.ndarray, u_time: float,
@@ -297,8 +323,18 @@ def play_stage(
     The payoffs are the four entries weighted by their probabilities, so a pure profile takes its entry
     exactly: a form expanded around one entry, ``a11 + p (a01 - a11) + ...``, cancels a crash
     entry's penalty against itself and loses the time costs beside a large penalty (at 1e300 a value
-    of -1.5 came out -1.0)."""
-    p, q = select_equilibrium(a00 - a10, a01 - a11, b00 - b01, b10 - b11)
+    of -1.5 came out -1.0).
+
+    Far from the conflict the game is within rounding of (FAST, FAST) (:func:`_near_fast_fast`): there
+    the mixed equilibrium's own formula is kept, clipped to [0, 1], whatever the signs rounding left."""
+    gains = (a00 - a10, a01 - a11, b00 - b01, b10 - b11)
+    p, q = select_equilibrium(*gains)
+    near = _near_fast_fast(*gains, _largest_magnitude(a00, a01, a10, a11), _largest_magnitude(b00, b01, b10, b11))
+    if near.any():
+        y_slow, y_fast, x_slow, x_fast = gains
+        with np.errstate(divide="ignore", invalid="ignore"):  # near: both gains vs SLOW are < 0
+            np.copyto(p, np.clip(x_fast / (x_fast - x_slow), 0.0, 1.0), where=near)
+            np.copyto(q, np.clip(y_fast / (y_fast - y_slow), 0.0, 1.0), where=near)
     weights = (p * q, p * (1 - q), (1 - p) * q, (1 - p) * (1 - q))
     value_y = sum(w * a for w, a in zip(weights, (a00, a01, a10, a11))) - u_time
     value_x = sum(w * b for w, b in zip(weights, (b00, b01, b10, b11))) - u_time

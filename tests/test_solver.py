@@ -291,6 +291,8 @@ def decimal_diagonal(u_crash: tuple[float, float], size: int, u_time: float, dig
         ((3e-300, 3e-300), 1e-300, 40),  # gains near 1e-300: products of two underflow
         ((1e300, 1e300), 1e300, 40),  # the largest u_time
         ((1e3, 1e3), 1.0, 200),  # far states, yield probabilities below 1e-14
+        ((3.0, 100.0), 1.0, 120),  # unequal: at 98 boxes a gain rounds to 0 and a pure (SLOW, FAST) was taken
+        ((1e3, 10.0), 1.0, 120),  # the same at 101 boxes, players swapped
     ],
 )
 def test_extreme_penalties_and_time_costs_match_a_high_precision_recursion(u_crash, u_time, size):
