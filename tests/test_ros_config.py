@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -34,43 +35,43 @@ def test_yaml_then_overrides(tmp_path):
 
 
 @pytest.mark.parametrize("override, named", [
-    ("bogus=1", "unknown setting(s) bogus"),
-    ("topics.cmd=/x", "unknown setting(s) topics.cmd"),
+    ("bogus=1", "unknown ROS setting(s) bogus; allowed: topics, pedestrian_source"),
+    ("topics.cmd=/x", "unknown ROS setting(s) topics.cmd; allowed: topics.pose, topics.plan"),
     ("topics.cmd_vel=cmd_vel", "topics.cmd_vel must be an absolute ROS topic name"),
-    ("update_period=0", "update_period must be a number > 0"),
-    ("pedestrian_timeout=nan", "pedestrian_timeout must be a number > 0"),
-    ("velocity_smoothing=1.5", "velocity_smoothing must be in (0, 1]"),
+    ("update_period=0", "ROS setting 'update_period' must be a number in (0, 1e+300], got 0"),
+    ("pedestrian_timeout=nan", "ROS setting 'pedestrian_timeout' must be a number in (0, 1e+300], got 'nan'"),
+    ("velocity_smoothing=1.5", "ROS setting 'velocity_smoothing' must be a number in (0, 1], got 1.5"),
     ("map_frame=", "map_frame must be a non-empty frame id"),
-    ("controller.u_crash=-3", "u_crash must be a number in (0, 1e"),
+    ("controller.u_crash=-3", "controller setting 'u_crash' must be a number in (0, 1e+300] s, got -3"),
     ("controller.speed=1", "unknown controller setting(s) speed"),
     ("pedestrian_classes=person", "pedestrian_classes must be a list"),
     ("noequals", "expected KEY=VALUE"),
-    ("safety=fast", "safety must be one of envelope, none"),
-    ("envelope.assumption=reckless", "envelope.assumption must be one of walking, worst-case"),
+    ("safety=fast", "ROS setting 'safety' must be one of envelope, none, got 'fast'"),
+    ("envelope.assumption=reckless", "ROS setting 'envelope.assumption' must be one of walking, worst-case, got 'reckless'"),
     ("envelope.max_decel=0.2", "envelope.max_decel (0.2) must be at least envelope.comfort_decel (0.5)"),
-    ("envelope.comfort_decel=0", "envelope.comfort_decel must be a number > 0"),
-    ("envelope.stop_margin=-0.1", "envelope.stop_margin must be a number >= 0"),
-    ("envelope.reaction=nan", "envelope.reaction must be a number >= 0"),
-    ("envelope.brake=1", "unknown setting(s) envelope.brake"),
+    ("envelope.comfort_decel=0", "ROS setting 'envelope.comfort_decel' must be a number in (0, 1e+300], got 0"),
+    ("envelope.stop_margin=-0.1", "ROS setting 'envelope.stop_margin' must be a number in [0, 1e+300], got -0.1"),
+    ("envelope.reaction=nan", "ROS setting 'envelope.reaction' must be a number in [0, 1e+300] or None, got 'nan'"),
+    ("envelope.brake=1", "unknown ROS setting(s) envelope.brake; allowed: envelope.comfort_decel"),
     ("vehicle.front=2", "vehicle.front (2) must be within vehicle.length (1.5)"),
-    ("vehicle.width=0", "vehicle.width must be a number > 0"),
-    ("plan_timeout=null", "plan_timeout must be a number > 0"),
-    ("cmd_vel_timeout=0", "cmd_vel_timeout must be a number > 0"),
-    ("stamp_tolerance.future=-0.1", "stamp_tolerance.future must be a number >= 0"),
-    ("stamp_tolerance.past=inf", "stamp_tolerance.past must be a number >= 0"),
-    ("stamp_tolerance.skew=1", "unknown setting(s) stamp_tolerance.skew"),
+    ("vehicle.width=0", "ROS setting 'vehicle.width' must be a number in (0, 1e+300], got 0"),
+    ("plan_timeout=null", "ROS setting 'plan_timeout' must be a number in (0, 1e+300], got None"),
+    ("cmd_vel_timeout=0", "ROS setting 'cmd_vel_timeout' must be a number in (0, 1e+300], got 0"),
+    ("stamp_tolerance.future=-0.1", "ROS setting 'stamp_tolerance.future' must be a number in [0, 1e+300], got -0.1"),
+    ("stamp_tolerance.past=inf", "ROS setting 'stamp_tolerance.past' must be a number in [0, 1e+300], got 'inf'"),
+    ("stamp_tolerance.skew=1", "unknown ROS setting(s) stamp_tolerance.skew; allowed: stamp_tolerance.future, stamp_tolerance.past"),
     ("watchdog_timeout=0.5", "watchdog_timeout (0.5) must be longer than update_period (0.5)"),
-    ("pedestrian_radius=true", "pedestrian_radius must be a number > 0"),
-    ("pedestrian_source=vision", "pedestrian_source must be one of yolov8, detections, people"),
+    ("pedestrian_radius=true", "ROS setting 'pedestrian_radius' must be a number in (0, 1e+300], got True"),
+    ("pedestrian_source=vision", "ROS setting 'pedestrian_source' must be one of yolov8, detections, people, got 'vision'"),
     ("pedestrian_class_names=person", "pedestrian_class_names must be a list of class names"),
-    ("speed_source=wheels", "speed_source must be one of odometry, commanded"),
-    ("odom_timeout=0", "odom_timeout must be a number > 0"),
-    ("speed_slop=-1", "speed_slop must be a number > 0"),
-    ("discovery_timeout=nan", "discovery_timeout must be a number > 0"),
+    ("speed_source=wheels", "ROS setting 'speed_source' must be one of odometry, commanded, got 'wheels'"),
+    ("odom_timeout=0", "ROS setting 'odom_timeout' must be a number in (0, 1e+300], got 0"),
+    ("speed_slop=-1", "ROS setting 'speed_slop' must be a number in (0, 1e+300], got -1"),
+    ("discovery_timeout=nan", "ROS setting 'discovery_timeout' must be a number in (0, 1e+300], got 'nan'"),
     ("topics.odom=rtabmap_odom", "topics.odom must be an absolute ROS topic name"),
 ])
 def test_bad_settings_name_what_is_wrong(override, named):
-    with pytest.raises(ChickenInputError, match=named.replace("(", r"\(").replace(")", r"\)")):
+    with pytest.raises(ChickenInputError, match=re.escape(named)):
         load_config(None, [override])
 
 
@@ -86,7 +87,7 @@ def test_bad_yaml_is_one_clear_error(tmp_path):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["ros-bridge", "--set", "bogus=1"], "unknown setting(s) bogus"),
+    (["ros-bridge", "--set", "bogus=1"], "unknown ROS setting(s) bogus"),
     (["ros-bridge", "--config", "/nonexistent/pod.yaml"], "No such file or directory"),
     (["ros-bridge", "--duration", "-1"], "--duration must be > 0"),
     (["ros-bridge", "--domain-id", "999"], "ROS domain id must be in 0..232"),

@@ -8,15 +8,18 @@ Nested keys are written with dots on the command line (``topics.cmd_vel=/cmd_vel
 from __future__ import annotations
 
 import copy
-import math
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from chicken_traffic.cli import parse_setting
 from chicken_traffic.controller import ChickenController
 from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.safety import ASSUMPTIONS
+from chicken_traffic.settings import checked_choice, checked_keys, checked_number, parse_setting
+
+KIND = "ROS"
+LIMIT = 1e300
+"""Upper end of the node's seconds, metres and m/s^2: any finite number."""
 
 
 def default_config() -> dict[str, Any]:
@@ -97,33 +100,27 @@ _NON_NEGATIVE = ("envelope.stop_margin", "envelope.band_margin", "vehicle.front"
 
 def validate(config: dict[str, Any]) -> dict[str, Any]:
     """``config`` checked against :func:`default_config`'s keys and ranges; raises ChickenInputError."""
-    _check_keys(config, default_config(), "")
+    checked_keys(config, default_config(), KIND, open_sections=("controller",))  # the controller checks its own keys
     for name in _POSITIVE:
-        _require_number(name, _setting(config, name), positive=True)
+        checked_number(name, _setting(config, name), 0.0, LIMIT, kind=KIND)
     for name in _NON_NEGATIVE:
-        _require_number(name, _setting(config, name), positive=False)
+        checked_number(name, _setting(config, name), 0.0, LIMIT, low_inclusive=True, kind=KIND)
     if config["watchdog_timeout"] <= config["update_period"]:
         raise ChickenInputError(f"watchdog_timeout ({config['watchdog_timeout']}) must be longer than update_period ({config['update_period']}): "
                                 "the watchdog would bark between two healthy ticks")
     _validate_envelope(config)
-    smoothing = config["velocity_smoothing"]
-    if isinstance(smoothing, bool) or not isinstance(smoothing, (int, float)) or not 0 < smoothing <= 1:
-        raise ChickenInputError(f"velocity_smoothing must be in (0, 1], got {smoothing!r}")
+    checked_number("velocity_smoothing", config["velocity_smoothing"], 0.0, 1.0, kind=KIND)
     for key, topic in config["topics"].items():
         if not (isinstance(topic, str) and topic.startswith("/") and len(topic) > 1):
             raise ChickenInputError(f"topics.{key} must be an absolute ROS topic name such as /cmd_vel, got {topic!r}")
     if not (isinstance(config["map_frame"], str) and config["map_frame"]):
         raise ChickenInputError(f"map_frame must be a non-empty frame id, got {config['map_frame']!r}")
-    if config["pedestrian_source"] not in PEDESTRIAN_SOURCES:
-        raise ChickenInputError(f"pedestrian_source must be one of {', '.join(PEDESTRIAN_SOURCES)}, got {config['pedestrian_source']!r}")
-    if config["speed_source"] not in SPEED_SOURCES:
-        raise ChickenInputError(f"speed_source must be one of {', '.join(SPEED_SOURCES)}, got {config['speed_source']!r}")
+    checked_choice("pedestrian_source", config["pedestrian_source"], PEDESTRIAN_SOURCES, kind=KIND)
+    checked_choice("speed_source", config["speed_source"], SPEED_SOURCES, kind=KIND)
     for key in ("pedestrian_classes", "pedestrian_class_names"):
         classes = config[key]
         if not (isinstance(classes, list) and all(isinstance(c, str) for c in classes)):
             raise ChickenInputError(f"{key} must be a list of class names (strings), got {classes!r}")
-    if not isinstance(config["controller"], dict):
-        raise ChickenInputError("controller must be a mapping of ChickenController settings")
     ChickenController(**config["controller"])  # raises ChickenInputError naming a bad setting
     return config
 
@@ -137,35 +134,14 @@ def _setting(config: dict[str, Any], dotted: str) -> Any:
 
 def _validate_envelope(config: dict[str, Any]) -> None:
     """The envelope's choices and the relations between its numbers."""
-    if config["safety"] not in SAFETY_MODES:
-        raise ChickenInputError(f"safety must be one of {', '.join(SAFETY_MODES)}, got {config['safety']!r}")
+    checked_choice("safety", config["safety"], SAFETY_MODES, kind=KIND)
     envelope, vehicle = config["envelope"], config["vehicle"]
-    if envelope["assumption"] not in ASSUMPTIONS:
-        raise ChickenInputError(f"envelope.assumption must be one of {', '.join(ASSUMPTIONS)}, got {envelope['assumption']!r}")
-    if envelope["reaction"] is not None:
-        _require_number("envelope.reaction", envelope["reaction"], positive=False)
+    checked_choice("envelope.assumption", envelope["assumption"], ASSUMPTIONS, kind=KIND)
+    checked_number("envelope.reaction", envelope["reaction"], 0.0, LIMIT, low_inclusive=True, kind=KIND, optional=True)
     if envelope["max_decel"] < envelope["comfort_decel"]:
         raise ChickenInputError(f"envelope.max_decel ({envelope['max_decel']}) must be at least envelope.comfort_decel ({envelope['comfort_decel']})")
     if vehicle["front"] > vehicle["length"]:
         raise ChickenInputError(f"vehicle.front ({vehicle['front']}) must be within vehicle.length ({vehicle['length']}): the pose is on the pod")
-
-
-def _check_keys(config: Any, defaults: dict[str, Any], prefix: str) -> None:
-    if not isinstance(config, dict):
-        raise ChickenInputError(f"{prefix.rstrip('.') or 'the configuration'} must be a mapping, got {config!r}")
-    unknown = sorted(set(config) - set(defaults))
-    if unknown and prefix != "controller.":  # the controller checks its own keys
-        raise ChickenInputError(f"unknown setting(s) {', '.join(prefix + k for k in unknown)}; allowed: {', '.join(prefix + k for k in defaults)}")
-    for key, default in defaults.items():
-        if isinstance(default, dict) and key in config:
-            _check_keys(config[key], default, f"{prefix}{key}.")
-
-
-def _require_number(name: str, value: Any, positive: bool) -> None:
-    """A finite number, > 0 when ``positive``, else >= 0; ChickenInputError naming ``name`` otherwise."""
-    number = not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
-    if not (number and (value > 0 if positive else value >= 0)):
-        raise ChickenInputError(f"{name} must be a number {'>' if positive else '>='} 0 (seconds, metres or m/s^2), got {value!r}")
 
 
 def merge(base: dict[str, Any], update: dict[str, Any]) -> dict[str, Any]:
