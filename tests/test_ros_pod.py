@@ -230,3 +230,20 @@ def test_the_odometry_invariant(events):
             assert core.on_cmd_vel(FORWARD, now) == m.Twist()
         elif record.envelope.vehicle_speed_mps is not None:
             assert record.envelope.vehicle_speed_mps == pytest.approx(accepted[1] if accepted[1] >= 1e-6 else 0.0)
+
+
+def test_the_nodes_log_speaks_again_after_a_replay(tmp_path, caplog):
+    """replay() silences the vehicle_io log while it runs; it set ``logger.level`` directly, which leaves the loggers'
+    isEnabledFor cache saying no: every later warning of the process was lost (seen as test_ros_safety's caplog empty)."""
+    from vehicle_io.outputs import status
+    from vehicle_io.recording import McapRecorder
+    from vehicle_io.replay import replay
+
+    core = fed(pod_core(), T0)
+    recorder = McapRecorder(tmp_path / "tiny.mcap", core.config)
+    recorder.write(core.config["topics"]["odom"], odometry(T0, math.nan), T0)  # replay drops it: a warning, silenced
+    recorder.write(core.config["topics"]["status"], status(core.decide(T0)), T0)
+    recorder.close(True)
+    assert replay(tmp_path / "tiny.mcap").decisions == 1
+    pod_core().on_odom(odometry(T0, math.nan), T0)
+    assert "dropped a odom message: NaN or infinite values" in caplog.text

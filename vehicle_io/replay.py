@@ -86,7 +86,9 @@ def replay(path: str | Path, seed: int | None = None, progress: bool = False) ->
     keys: dict[str, str] = {}
     last_output: Any = None
     quiet = logging.getLogger("vehicle_io")
-    level, quiet.level = quiet.level, logging.CRITICAL + 1  # the recorded run has logged its drops and errors already
+    level = quiet.level
+    quiet.setLevel(logging.CRITICAL + 1)  # the recorded run has logged its drops and errors already; setLevel, not .level =:
+    # only setLevel clears the loggers' isEnabledFor caches, so the level set back holds for later callers in this process
     if progress:
         from tqdm import tqdm
 
@@ -123,7 +125,7 @@ def replay(path: str | Path, seed: int | None = None, progress: bool = False) ->
     except (KeyError, TypeError, ValueError) as exc:
         raise ChickenInputError(f"{path} is not a readable chicken-traffic recording: {type(exc).__name__}: {exc}") from None
     finally:
-        quiet.level = level
+        quiet.setLevel(level)
     if report is None:
         why = "not an MCAP file, or cut short before its first message" if found.truncated else "an MCAP file without messages"
         raise ChickenInputError(f"{path} holds no messages of a chicken-traffic ros-bridge run ({why})")
