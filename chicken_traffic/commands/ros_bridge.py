@@ -19,9 +19,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "ros-bridge",
         help="run the ChickenSpeedModulator ROS 2 node (Cyclone DDS, no ROS install needed)",
-        description="Subscribes to nav2's /cmd_vel, /plan, /localization_pose and pedestrian detections; publishes "
+        description="Subscribes to nav2's /cmd_vel, /plan, /localization_pose, pedestrian detections (by default the pod's "
+        "yolov8_msgs on /yolo/detections_3d and /yolo/detections_speed) and the pod's odometry (/rtabmap_odom); publishes "
         "/cmd_vel_chicken_modulated (under the safety envelope's cap unless safety=none), /chicken_game_info, a conflict "
-        "marker, a JSON status and the envelope's state on /diagnostics. "
+        "marker, a JSON status and the envelope's, the inputs' and the topics' state on /diagnostics; a publisher of another "
+        "type on a subscribed topic is logged as an error. "
         "Example: chicken-traffic ros-bridge --config vehicle_io/pod.yaml --record run.mcap",
     )
     parser.add_argument("--config", type=Path, metavar="YAML", help="settings file (see vehicle_io/pod.yaml); default: the pod's defaults")
