@@ -4,9 +4,10 @@ The core (solver and decision module) needs numpy only; the simulator and robot 
 in their own modules and import their heavy dependencies themselves.
 """
 
-from chicken_traffic.controller import BatchDecision, ChickenController, ControllerConfig, Decision, agent_controllers, body_pass_time
+from chicken_traffic.controller import BatchDecision, ChickenController, ControllerConfig, Decision, agent_controllers
 from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.highway.registration import register_gymnasium_envs
+from chicken_traffic.settings import body_pass_time
 from chicken_traffic.solver import X, Y, Solution, solve, solve_many, solve_table
 
 __all__ = [

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import os
 import signal
 import sys
@@ -34,18 +33,6 @@ OPTIONAL_MODULES = {
 }
 """Top-level modules of the optional dependencies and the extra of pyproject.toml's
 ``[project.optional-dependencies]`` that installs each (Pillow comes with matplotlib)."""
-
-
-def parse_setting(text: str) -> tuple[str, object]:
-    """``KEY=VALUE`` of a ``--set`` option: VALUE read as JSON (numbers, true/false, null, lists),
-    else kept as text for the settings' own validation to judge."""
-    key, separator, value = text.partition("=")
-    if not separator or not key:
-        raise ChickenInputError(f"expected KEY=VALUE, got {text!r}")
-    try:
-        return key, json.loads(value)
-    except json.JSONDecodeError:
-        return key, value
 
 
 class Parser(argparse.ArgumentParser):

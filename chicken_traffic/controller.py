@@ -24,18 +24,18 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields
+from functools import cached_property
 from typing import Any
 
 import numpy as np
 
-from chicken_traffic.errors import ChickenInputError, checked_number, shown
+from chicken_traffic.errors import ChickenInputError, shown
 from chicken_traffic.geometry import first_conflict
+from chicken_traffic.settings import COORDINATE_LIMIT, checked_choice, checked_integer, checked_number, pass_time
 from chicken_traffic.solver import VALUE_LIMIT, X, Y, Solution, solve, solve_many
 
 FAST, SLOW = "FAST", "SLOW"
 
-COORDINATE_LIMIT = 1e7
-"""Largest coordinate magnitude accepted, in metres (keeps squared distances finite)."""
 VELOCITY_LIMIT = 1e3
 """Largest pedestrian speed accepted, in m/s."""
 RESOLUTION = 1e-6
@@ -47,9 +47,11 @@ SETTING_RANGES = {
     "u_crash": (0.0, VALUE_LIMIT, "s"), "pedestrian_u_crash": (0.0, VALUE_LIMIT, "s"), "u_time": (0.0, VALUE_LIMIT, "s"),
     "vehicle_fast_speed": (RESOLUTION, VELOCITY_LIMIT, "m/s"), "pedestrian_fast_speed": (RESOLUTION, VELOCITY_LIMIT, "m/s"),
     "vehicle_box": (RESOLUTION, COORDINATE_LIMIT, "m"), "pedestrian_box": (RESOLUTION, COORDINATE_LIMIT, "m"),
-    "pass_time": (0.0, COORDINATE_LIMIT / RESOLUTION, "s"), "slow_multiplier": (0.0, 1.0, ""),
+    "slow_multiplier": (0.0, 1.0, ""),
 }
 """``(low, high, unit)`` of each numeric setting: ``low`` excluded for 0, included otherwise."""
+PASS_TIME_LIMIT = COORDINATE_LIMIT / RESOLUTION
+"""Largest ``pass_time`` in seconds: the time of the longest distance at the slowest speed."""
 
 # Why no game is played, or that one is: Decision.reason
 PLAYED = "game"
@@ -77,8 +79,8 @@ class ControllerConfig:
     """Metres per vehicle box: two boxes a second at FAST."""
     pedestrian_box: float = 0.2
     """Metres per pedestrian box: two boxes a second at FAST."""
-    pass_time: float | None = None
-    """Seconds. None: the time the slower agent takes to cross one box of its own at FAST,
+    pass_time: float | str | None = None
+    """Seconds. None (or "boxes"): the time the slower agent takes to cross one box of its own at FAST,
     ``max(vehicle_box / vehicle_fast_speed, pedestrian_box / pedestrian_fast_speed)``: each
     agent occupies one box of the quantised world, and the first must leave the conflict box
     before the second enters it. With the defaults that is 0.5 s, what the pod used."""
@@ -95,21 +97,20 @@ class ControllerConfig:
 
     def __post_init__(self) -> None:
         for name, (low, high, unit) in SETTING_RANGES.items():
-            if getattr(self, name) is not None or name not in ("pedestrian_u_crash", "pass_time"):
-                checked_number(name, getattr(self, name), low, high, low_inclusive=low > 0, unit=unit)
-        checked_number("min_pedestrian_speed", self.min_pedestrian_speed, 0.0, VELOCITY_LIMIT, low_inclusive=True, unit="m/s")
-        if isinstance(self.max_boxes, bool) or not isinstance(self.max_boxes, int) or not 3 <= self.max_boxes <= MAX_BOXES_LIMIT:
-            raise ChickenInputError(f"max_boxes must be an integer in [3, {MAX_BOXES_LIMIT}], got {shown(self.max_boxes)}")
-        if self.role not in ("vehicle", "pedestrian"):
-            raise ChickenInputError(f"role must be 'vehicle' or 'pedestrian', got {shown(self.role)}")
-        if self.seed is not None and (isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0):
-            raise ChickenInputError(f"seed must be a non-negative integer or None, got {shown(self.seed)}")
+            checked_number(name, getattr(self, name), low, high, low_inclusive=low > 0, unit=unit, kind="controller",
+                           optional=name == "pedestrian_u_crash")
+        checked_number("min_pedestrian_speed", self.min_pedestrian_speed, 0.0, VELOCITY_LIMIT, low_inclusive=True, unit="m/s",
+                       kind="controller")
+        checked_integer("max_boxes", self.max_boxes, 3, MAX_BOXES_LIMIT, kind="controller")
+        checked_choice("role", self.role, ("vehicle", "pedestrian"), kind="controller")
+        checked_integer("seed", self.seed, 0, None, kind="controller", optional=True)
+        self.effective_pass_time  # checks pass_time
 
-    @property
+    @cached_property
     def effective_pass_time(self) -> float:
-        if self.pass_time is not None:
-            return self.pass_time
-        return max(self.vehicle_box / self.vehicle_fast_speed, self.pedestrian_box / self.pedestrian_fast_speed)
+        """``pass_time`` in seconds; None or "boxes": the slower agent's time to cross one box of its own at FAST."""
+        return pass_time(self.pass_time, boxes=(self.vehicle_box, self.vehicle_fast_speed, self.pedestrian_box, self.pedestrian_fast_speed),
+                         bodies=None, high=PASS_TIME_LIMIT, kind="controller")
 
     @property
     def penalties(self) -> tuple[float, float]:
@@ -472,28 +473,10 @@ def agent_controllers(
     known; then each agent's yield probabilities are set by the *other's* penalty (see
     :mod:`chicken_traffic.solver`), and a 3 s pedestrian facing a 100 s vehicle yields as a 100 s one.
     """
-    if beliefs not in BELIEFS:
-        raise ChickenInputError(f"beliefs must be one of {', '.join(BELIEFS)}, got {beliefs!r}")
+    checked_choice("beliefs", beliefs, BELIEFS)
     vehicle_belief = vehicle_u_crash if beliefs == "own" else pedestrian_u_crash
     pedestrian_belief = pedestrian_u_crash if beliefs == "own" else vehicle_u_crash
     return (
         ChickenController(u_crash=vehicle_u_crash, pedestrian_u_crash=vehicle_belief, role="vehicle", seed=vehicle_seed, **settings),
         ChickenController(u_crash=pedestrian_belief, pedestrian_u_crash=pedestrian_u_crash, role="pedestrian", seed=pedestrian_seed, **settings),
     )
-
-
-def body_pass_time(
-    vehicle_length: float, vehicle_width: float, pedestrian_size: float, vehicle_fast_speed: float, pedestrian_fast_speed: float
-) -> float:
-    """A ``pass_time`` from the agents' bodies rather than their boxes (metres, m/s, result in seconds).
-
-    The vehicle's body covers the pedestrian's path for ``(vehicle_length + pedestrian_size) /
-    vehicle_fast_speed``, centred on the moment its centre reaches the conflict point; the
-    pedestrian's covers the vehicle's path for ``(vehicle_width + pedestrian_size) /
-    pedestrian_fast_speed``. The two windows overlap, so the bodies can touch, when the arrival
-    times differ by less than half the sum of the two.
-    """
-    for name, value in (("vehicle_length", vehicle_length), ("vehicle_width", vehicle_width), ("pedestrian_size", pedestrian_size),
-                        ("vehicle_fast_speed", vehicle_fast_speed), ("pedestrian_fast_speed", pedestrian_fast_speed)):
-        checked_number(name, value, 0.0, COORDINATE_LIMIT)
-    return ((vehicle_length + pedestrian_size) / vehicle_fast_speed + (vehicle_width + pedestrian_size) / pedestrian_fast_speed) / 2

@@ -32,13 +32,14 @@ from typing import Any
 
 import numpy as np
 
-from chicken_traffic.controller import COORDINATE_LIMIT, SETTING_RANGES, VELOCITY_LIMIT, ChickenController, agent_controllers
-from chicken_traffic.errors import ChickenInputError, checked_number, merged_settings, shown
+from chicken_traffic.controller import SETTING_RANGES, VELOCITY_LIMIT, ChickenController, agent_controllers
+from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.fit.filtering import filter_observations
 from chicken_traffic.fit.observations import observations_from_columns
 from chicken_traffic.penalties import draw_penalty
 from chicken_traffic.solver import VALUE_LIMIT
 from chicken_traffic.safety import BRAKE, EMERGENCY, EnvelopeDecision, envelope
+from chicken_traffic.settings import COORDINATE_LIMIT, checked_choice, checked_integer, checked_number, checked_pair, merged_settings
 
 OBSERVATION_COLUMNS = (
     "subject", "crossing", "time_s", "pedestrian_distance_m", "vehicle_distance_m", "pedestrian_boxes", "vehicle_boxes",
@@ -106,25 +107,15 @@ _RANGES_FROM_ZERO = {"acceleration_m": (COORDINATE_LIMIT, "m"), "speed_noise": (
 def _settings(config: Mapping[str, Any] | None) -> dict[str, Any]:
     settings = merged_settings(default_config(), config, "experiment")
     for name in ("subjects", "crossings"):
-        value = settings[name]
-        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 100000:
-            raise ChickenInputError(f"{name} must be an integer in [1, 100000], got {shown(value)}")
-    if isinstance(settings["seed"], bool) or not isinstance(settings["seed"], int) or settings["seed"] < 0:
-        raise ChickenInputError(f"seed must be a non-negative integer, got {shown(settings['seed'])}")
+        checked_integer(name, settings[name], 1, 100000, kind="experiment")
+    checked_integer("seed", settings["seed"], 0, None, kind="experiment")
     for name, (low, high, unit) in _RANGES.items():
-        checked_number(name, settings[name], low, high, low_inclusive=low > 0, unit=unit)
+        checked_number(name, settings[name], low, high, low_inclusive=low > 0, unit=unit, kind="experiment")
     for name, (high, unit) in _RANGES_FROM_ZERO.items():
-        checked_number(name, settings[name], 0.0, high, low_inclusive=True, unit=unit)
+        checked_number(name, settings[name], 0.0, high, low_inclusive=True, unit=unit, kind="experiment")
     for name in ("pedestrian_start_m", "vehicle_start_range_m"):
-        try:
-            low, high = settings[name]
-        except (TypeError, ValueError):
-            raise ChickenInputError(f"{name} must be a pair (low, high) of distances in metres, got {shown(settings[name])}") from None
-        low, high = (checked_number(f"{name} {end}", value, 0.0, COORDINATE_LIMIT, unit="m") for end, value in (("low", low), ("high", high)))
-        if not low <= high:
-            raise ChickenInputError(f"{name} must be (low, high) with low <= high, got {settings[name]!r}")
-    if settings["safety"] not in SAFETY_MODES:
-        raise ChickenInputError(f"safety must be one of {', '.join(SAFETY_MODES)}, got {settings['safety']!r}")
+        checked_pair(name, settings[name], 0.0, COORDINATE_LIMIT, unit="m", kind="experiment")
+    checked_choice("safety", settings["safety"], SAFETY_MODES, kind="experiment")
     return settings
 
 

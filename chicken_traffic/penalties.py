@@ -20,7 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from chicken_traffic.errors import ChickenInputError, checked_number, shown
+from chicken_traffic.errors import ChickenInputError, shown
+from chicken_traffic.settings import checked_choice, checked_number
 
 DISTRIBUTIONS = ("lognormal", "choice")
 PENALTY_LIMIT = 1e7
@@ -31,18 +32,13 @@ WEIGHT_LIMIT = 1e300
 Penalty = float | dict[str, Any]
 
 
-def _positive(name: str, value: Any) -> float:
-    return checked_number(name, value, 0.0, PENALTY_LIMIT)
-
-
 def parse_penalty(name: str, value: Any) -> Penalty:
     """A checked penalty: a float, or a distribution as a dict of floats. ``name`` is what the error
     names (a scenario key, a config key, a CLI flag)."""
     if not isinstance(value, dict):
-        return _positive(name, value)
+        return checked_number(name, value, 0.0, PENALTY_LIMIT, unit="s")
     kind = value.get("distribution")
-    if kind not in DISTRIBUTIONS:
-        raise ChickenInputError(f"{name}: distribution must be one of {', '.join(DISTRIBUTIONS)}, got {kind!r}")
+    checked_choice(f"{name}: distribution", kind, DISTRIBUTIONS)
     expected = {"lognormal": {"distribution", "median", "sigma"}, "choice": {"distribution", "values", "weights"}}[kind]
     unknown = sorted(set(value) - expected)
     if unknown:
@@ -51,11 +47,11 @@ def parse_penalty(name: str, value: Any) -> Penalty:
         if "median" not in value or "sigma" not in value:
             raise ChickenInputError(f"{name}: a lognormal distribution needs median and sigma")
         sigma = checked_number(f"{name}: sigma", value["sigma"], 0.0, 10.0, low_inclusive=True, unit="(of the natural log)")
-        return {"distribution": kind, "median": _positive(f"{name}: median", value["median"]), "sigma": sigma}
+        return {"distribution": kind, "median": checked_number(f"{name}: median", value["median"], 0.0, PENALTY_LIMIT, unit="s"), "sigma": sigma}
     values = value.get("values")
     if not isinstance(values, list) or not values:
         raise ChickenInputError(f"{name}: a choice distribution needs a non-empty list of values, got {values!r}")
-    values = [_positive(f"{name}: values[{i}]", v) for i, v in enumerate(values)]
+    values = [checked_number(f"{name}: values[{i}]", v, 0.0, PENALTY_LIMIT, unit="s") for i, v in enumerate(values)]
     weights = value.get("weights", [1.0] * len(values))
     if not (isinstance(weights, list) and len(weights) == len(values)):
         raise ChickenInputError(f"{name}: weights must be {len(values)} numbers (one per value), got {shown(weights)}")

@@ -38,7 +38,8 @@ from pathlib import Path
 
 import numpy as np
 
-from chicken_traffic.errors import ChickenInputError, checked_number, shown
+from chicken_traffic.errors import ChickenInputError, shown
+from chicken_traffic.settings import checked_number
 
 Y, X = 0, 1
 """Index of each player in the last axis of :attr:`Solution.yield_prob` and :attr:`Solution.value`."""
@@ -216,16 +217,13 @@ def _band_of(table: np.ndarray) -> np.ndarray:
     return band
 
 
-def _check_positive(name: str, value: float) -> float:
-    return checked_number(name, value, 0.0, VALUE_LIMIT)
-
-
 def _penalty_pair(u_crash: float | tuple[float, float]) -> tuple[float, float]:
     if isinstance(u_crash, (tuple, list)):
         if len(u_crash) != 2:
             raise ChickenInputError(f"u_crash must be one penalty or a pair (Y, X), got {len(u_crash)} values")
-        return _check_positive("u_crash[0] (player Y)", u_crash[0]), _check_positive("u_crash[1] (player X)", u_crash[1])
-    penalty = _check_positive("u_crash", u_crash)
+        y, x = (checked_number(f"u_crash[{i}] (player {p})", u_crash[i], 0.0, VALUE_LIMIT) for i, p in enumerate("YX"))
+        return y, x
+    penalty = checked_number("u_crash", u_crash, 0.0, VALUE_LIMIT)
     return penalty, penalty
 
 
@@ -423,7 +421,7 @@ def _solve_band(penalties: np.ndarray, size: int, u_time: float) -> list[Solutio
 def solve_table(u_crash: float | tuple[float, float] = 100.0, size: int = 30, u_time: float = 1.0) -> Solution:
     """Solve the game without the cache; see :func:`solve`."""
     penalties = _penalty_pair(u_crash)
-    u_time = _check_positive("u_time", u_time)
+    u_time = checked_number("u_time", u_time, 0.0, VALUE_LIMIT)
     return _solve_stacked(np.array([penalties]), _check_size(size), u_time)[0]
 
 
@@ -444,7 +442,7 @@ def solve(u_crash: float | tuple[float, float] = 100.0, size: int = 30, u_time: 
     memory available, and for a penalty or u_time outside (0, :data:`VALUE_LIMIT`].
     """
     penalties = _penalty_pair(u_crash)
-    u_time = _check_positive("u_time", u_time)
+    u_time = checked_number("u_time", u_time, 0.0, VALUE_LIMIT)
     key = (*penalties, u_time)
     cached = _solved.get(key)
     if cached is not None and cached.size >= size >= 3:
@@ -494,7 +492,7 @@ def solve_many(u_crash: object, size: int = 30, u_time: float = 1.0) -> list[Sol
     taken from it, and the newly solved ones are entered (the most recent stay).
     """
     pairs = _penalty_pairs(u_crash)
-    u_time = _check_positive("u_time", u_time)
+    u_time = checked_number("u_time", u_time, 0.0, VALUE_LIMIT)
     size = _check_size(size)
     keys = [(py, px, u_time) for py, px in pairs.tolist()]
     unique = list(dict.fromkeys(keys))

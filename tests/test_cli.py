@@ -234,9 +234,9 @@ def one_error_line(capsys, *argv: str) -> str:
         (["solve", "--u-time", "1e301"], r"u_time must be a number in \(0, 1e\+300\], got 1e\+301"),
         (["solve", "--size", "1000000000000"], r"size 1000000000000: 2\.96e\+05 GB for solving 1 game .*; allowed here: size 3 to \d+$"),
         (["decide", "--vehicle", "0,0", "--path", "0,0", "10,0", "--pedestrian", "2,-4", "--velocity", "0,0.4",
-          "--set", "vehicle_box=1e-300"], r"vehicle_box must be a number in \[1e-06, 1e\+07\] m, got 1e-300"),
+          "--set", "vehicle_box=1e-300"], r"controller setting 'vehicle_box' must be a number in \[1e-06, 1e\+07\] m, got 1e-300"),
         (["decide", "--vehicle", "0,0", "--path", "0,0", "10,0", "--pedestrian", "2,-4", "--velocity", "0,0.4",
-          "--u-crash", "1.7e308"], r"u_crash must be a number in \(0, 1e\+300\] s, got 1.7e\+308"),
+          "--u-crash", "1.7e308"], r"controller setting 'u_crash' must be a number in \(0, 1e\+300\] s, got 1.7e\+308"),
     ],
 )
 def test_numbers_out_of_range_are_one_line_naming_value_and_range(capsys, argv, named):

@@ -267,15 +267,15 @@ def test_body_pass_time_is_half_the_two_occupancy_windows():
 @pytest.mark.parametrize(
     "setting, message",
     [
-        ({"u_crash": 10**400}, r"u_crash must be a number in \(0, 1e\+300\] s, got 10000"),
-        ({"u_crash": 1.7e308}, r"u_crash must be a number in \(0, 1e\+300\] s, got 1.7e\+308"),
-        ({"pedestrian_u_crash": math.inf}, r"pedestrian_u_crash must be a number in \(0, 1e\+300\] s, got inf"),
-        ({"vehicle_box": 1e-300}, r"vehicle_box must be a number in \[1e-06, 1e\+07\] m, got 1e-300"),
-        ({"pedestrian_box": 10**400}, r"pedestrian_box must be a number in \[1e-06, 1e\+07\] m"),
-        ({"vehicle_fast_speed": 1e-300}, r"vehicle_fast_speed must be a number in \[1e-06, 1000\] m/s"),
-        ({"u_time": True}, r"u_time must be a number in \(0, 1e\+300\] s, got True"),
-        ({"min_pedestrian_speed": 10**400}, r"min_pedestrian_speed must be a number in \[0, 1000\] m/s"),
-        ({"max_boxes": 10**400}, r"max_boxes must be an integer in \[3, 20000\], got 1000"),
+        ({"u_crash": 10**400}, r"controller setting 'u_crash' must be a number in \(0, 1e\+300\] s, got 10000"),
+        ({"u_crash": 1.7e308}, r"controller setting 'u_crash' must be a number in \(0, 1e\+300\] s, got 1.7e\+308"),
+        ({"pedestrian_u_crash": math.inf}, r"controller setting 'pedestrian_u_crash' must be a number in \(0, 1e\+300\] s or None, got inf"),
+        ({"vehicle_box": 1e-300}, r"controller setting 'vehicle_box' must be a number in \[1e-06, 1e\+07\] m, got 1e-300"),
+        ({"pedestrian_box": 10**400}, r"controller setting 'pedestrian_box' must be a number in \[1e-06, 1e\+07\] m"),
+        ({"vehicle_fast_speed": 1e-300}, r"controller setting 'vehicle_fast_speed' must be a number in \[1e-06, 1000\] m/s"),
+        ({"u_time": True}, r"controller setting 'u_time' must be a number in \(0, 1e\+300\] s, got True"),
+        ({"min_pedestrian_speed": 10**400}, r"controller setting 'min_pedestrian_speed' must be a number in \[0, 1000\] m/s"),
+        ({"max_boxes": 10**400}, r"controller setting 'max_boxes' must be an integer in \[3, 20000\], got 1000"),
     ],
 )
 def test_numbers_outside_their_range_are_refused_naming_it(setting, message):

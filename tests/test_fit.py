@@ -373,8 +373,8 @@ def test_fit_out_that_cannot_be_a_directory_is_refused_before_the_fit(tmp_path, 
 @pytest.mark.parametrize("boxes, u_bounds, message", [
     (10_000_000, ["0.6", "1e6"], r"states must be n <= 20000 boxes, the decision module's horizon \(max_boxes\), got 10000000 on 1 row\(s\)"),
     (20_001, ["0.6", "1e6"], r"states must be n <= 20000 boxes, .* got 20001 on 1 row\(s\)"),
-    (30, ["0.6", "1e400"], r"u_bounds high must be a number in \(0.5, 1e\+300\] s, got inf"),
-    (30, ["0.5", "10"], r"u_bounds low must be a number in \(0.5, 1e\+300\] s, got 0.5"),
+    (30, ["0.6", "1e400"], r"fit setting 'u_bounds' must be a pair \[low, high\] of numbers in \(0.5, 1e\+300\] s with low < high, got \(0.6, inf\)"),
+    (30, ["0.5", "10"], r"fit setting 'u_bounds' must be a pair \[low, high\] of numbers in \(0.5, 1e\+300\] s with low < high, got \(0.5, 10.0\)"),
 ])
 def test_fit_states_and_bounds_out_of_range_are_one_line_naming_value_and_range(tmp_path, capsys, boxes, u_bounds, message):
     data = tmp_path / "far.csv"

@@ -286,5 +286,5 @@ def test_a_population_of_penalties_each_agent_its_own_draw():
         draws.append((ego_u, sorted(env._penalties["pedestrian"][1].values())))
     assert draws[0] == draws[1]
     assert len(set(draws[0][1])) == len(draws[0][1]) >= 3
-    with pytest.raises(ChickenInputError, match="beliefs must be 'own' where vehicle_u_crash is a distribution"):
+    with pytest.raises(ChickenInputError, match="highway env setting 'beliefs' must be 'own' where vehicle_u_crash is a distribution"):
         gymnasium.make("chicken_traffic/Crosswalk-v0", config={**config, "beliefs": "shared"}).reset(seed=0)

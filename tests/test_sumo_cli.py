@@ -28,7 +28,7 @@ def test_bad_input_is_one_line_and_exit_code_2(tmp_path, capsys):
     bad.write_text('net = "crosswalk"\nwarp_speed = 9\n')
     assert main(["simulate", str(bad), "--out", str(tmp_path / "o")]) == 2
     error = capsys.readouterr().err.strip()
-    assert error.startswith("chicken-traffic simulate: error: unknown scenario key 'warp_speed'") and "\n" not in error
+    assert error.startswith("chicken-traffic simulate: error: unknown scenario setting(s) warp_speed") and "\n" not in error
     assert main(["simulate", str(tmp_path / "missing.toml")]) == 2
     assert "does not exist" in capsys.readouterr().err
     missing_net = tmp_path / "net.toml"
@@ -122,8 +122,8 @@ def test_ctrl_c_while_the_run_is_set_up_writes_an_incomplete_summary(tmp_path):
 @pytest.mark.parametrize("flags, message", [
     (["--duration", "0.1"], "'duration_s' must be a whole number of steps of step_length_s = 0.5 s (at least one), got 0.1"),
     (["--duration", "60.2"], "'duration_s' must be a whole number of steps of step_length_s = 0.5 s (at least one), got 60.2"),
-    (["--seed", "2147483648"], "'seed' must be an integer in [0, 2147483647] (SUMO's seed range), got 2147483648"),
-    (["--seed", "-1"], "'seed' must be an integer in [0, 2147483647] (SUMO's seed range), got -1"),
+    (["--seed", "2147483648"], "scenario setting 'seed' must be an integer in [0, 2147483647], got 2147483648"),
+    (["--seed", "-1"], "scenario setting 'seed' must be an integer in [0, 2147483647], got -1"),
 ])
 def test_simulate_refuses_what_sumo_would_not_run_as_asked(tmp_path, capsys, flags, message):
     assert main(["simulate", str(ROOT / "scenarios/crosswalk.toml"), *flags, "--out", str(tmp_path / "o"), "--quiet"]) == 2
@@ -147,8 +147,7 @@ def test_compare_refuses_a_seed_sumo_cannot_take(tmp_path, capsys):
     assert main(["compare", str(ROOT / "scenarios/crosswalk.toml"), "--policies", "chicken", "--seeds", "0", "2147483648",
                  "--duration", "10", "--out", str(tmp_path), "--quiet"]) == 2
     error = capsys.readouterr().err
-    assert error == "chicken-traffic compare: error: scenario key 'seed' must be an integer in [0, 2147483647] (SUMO's seed range), " \
-                    "got 2147483648\n"
+    assert error == "chicken-traffic compare: error: scenario setting 'seed' must be an integer in [0, 2147483647], got 2147483648\n"
 
 
 def test_a_net_with_a_nan_shape_is_one_line(tmp_path, capsys):

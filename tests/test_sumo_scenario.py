@@ -35,8 +35,8 @@ def test_defaults_fill_what_a_file_leaves_out(tmp_path):
 
 
 @pytest.mark.parametrize("text, message", [
-    ("speed = 3\n", "unknown scenario key 'speed'; allowed: name, net"),
-    ("[vehicles]\ncolour = 'red'\n", "unknown scenario key 'vehicles.colour'; allowed: vehicles.demand"),
+    ("speed = 3\n", "unknown scenario setting(s) speed; allowed: name, net"),
+    ("[vehicles]\ncolour = 'red'\n", "unknown scenario setting(s) vehicles.colour; allowed: vehicles.demand"),
     ("step_length_s = -1\n", "'step_length_s' must be a number in [0.001, 10]"),
     ("chicken_share = 1.5\n", "'chicken_share' must be a number in [0, 1]"),
     ("policy = 'polite'\n", "'policy' must be one of chicken, ttc-margin, sumo-default, always-yield, never-yield"),
@@ -49,12 +49,12 @@ def test_defaults_fill_what_a_file_leaves_out(tmp_path):
     ("[vehicles]\nroutes = ['WC']\n", "'vehicles.routes' must be a list of [from_edge, to_edge] pairs"),
     ("[penalties]\nvehicle_s = 0\n", "'penalties.vehicle_s' must be a number in (0"),
     ("decision_period_s = 0.75\n", "whole multiple"),
-    ("seed = 1.5\n", "'seed' must be an integer in [0, 2147483647] (SUMO's seed range)"),
+    ("seed = 1.5\n", "scenario setting 'seed' must be an integer in [0, 2147483647], got 1.5"),
     ("seed = 2147483648\n", "'seed' must be an integer in [0, 2147483647]"),
     ("duration_s = 0.1\n", "'duration_s' must be a whole number of steps of step_length_s = 0.5 s (at least one), got 0.1"),
     ("duration_s = 60.25\n", "'duration_s' must be a whole number of steps of step_length_s = 0.5 s"),
-    ("vehicles = 3\n", "'vehicles' must be a table"),
-    ("pass_time_s = 'soon'\n", "pass_time_s (or one of boxes, bodies)"),
+    ("vehicles = 3\n", "scenario setting 'vehicles' must be a mapping of settings, got 3"),
+    ("pass_time_s = 'soon'\n", "scenario setting 'pass_time_s' must be a number in (0, 1e+13] s or None or 'boxes' or 'bodies', got 'soon'"),
     ("duration_s = = 3\n", "not valid TOML"),
 ])
 def test_bad_values_name_the_key_and_what_is_allowed(tmp_path, text, message):

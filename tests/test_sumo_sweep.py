@@ -47,7 +47,7 @@ def comparison(out: Path) -> list[dict]:
     ('policies = ["chicken"]\nwarp = 9\n', "unknown key 'warp'; allowed: scenario, policies"),
     ('[values]\n"penalties.vehicle_z" = [1, 2]\n', "[values] key 'penalties.vehicle_z' is not a scenario key"),
     ('[values]\npenalties = [1, 2]\n', "[values] key 'penalties' is a table; name one of its keys"),
-    ('[values]\n"penalties.vehicle_s" = [3, -1]\n', "'penalties.vehicle_s' must be a number in (0, 1e+07], got -1"),
+    ('[values]\n"penalties.vehicle_s" = [3, -1]\n', "scenario setting 'penalties.vehicle_s' must be a number in (0, 1e+07] s, got -1"),
     ('[values]\n"seed" = [1, 2]\n', "[values] may not set 'seed': list it in 'seeds'"),
     ('[values]\nduration_s = []\n', "[values] 'duration_s' must be a non-empty list"),
     ("seeds = []\n", "'seeds' must be a non-empty list"),

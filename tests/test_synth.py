@@ -107,7 +107,7 @@ def test_synth_command_writes_observations_the_fit_reads(tmp_path, capsys):
 
 @pytest.mark.parametrize("args, message", [
     (["--out", "x.txt"], "must end in .csv or .parquet"),
-    (["--subjects", "0", "--out", "x.csv"], "subjects must be"),
+    (["--subjects", "0", "--out", "x.csv"], "experiment setting 'subjects' must be an integer in [1, 100000], got 0"),
     (["--set", "speed_noise", "--out", "x.csv"], "KEY=VALUE"),
 ])
 def test_synth_bad_arguments_exit_2_with_one_line(tmp_path, monkeypatch, capsys, args, message):
@@ -199,4 +199,4 @@ def test_set_numbers_beyond_their_range_are_named_with_it(tmp_path, capsys):
     digits = "1" + "0" * 400  # a JSON integer no float holds
     assert main(["synth", "--set", f"max_time_s={digits}", "--out", str(tmp_path / "d.csv")]) == 2
     err = capsys.readouterr().err
-    assert len(err.splitlines()) == 1 and re.search(r"max_time_s must be a number in \(0, 1e\+07\] s, got 1000", err)
+    assert len(err.splitlines()) == 1 and re.search(r"experiment setting 'max_time_s' must be a number in \(0, 1e\+07\] s, got 1000", err)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from chicken_traffic.curves import model_curves
 from chicken_traffic.controller import SETTING_RANGES
-from chicken_traffic.errors import checked_number
+from chicken_traffic.settings import checked_number
 
 PAPER_CANDIDATES = [2.0, 3.0, 10.0, 100.0, 1e3, 1e4, 1e6]
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from chicken_traffic.cli import parse_setting
+from chicken_traffic.settings import parse_setting
 from chicken_traffic.controller import ChickenController, ControllerConfig
 from chicken_traffic.errors import ChickenInputError
 

@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from chicken_traffic.cli import parse_setting
+from chicken_traffic.settings import parse_setting
 from chicken_traffic.errors import ChickenInputError
 
 

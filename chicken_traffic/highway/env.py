@@ -24,6 +24,7 @@ crosswalk; truncated: ``duration`` seconds.
 from __future__ import annotations
 
 import math
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -36,7 +37,7 @@ from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.graphics import VehicleGraphics
 from highway_env.vehicle.kinematics import Vehicle
 
-from chicken_traffic.controller import BELIEFS, body_pass_time
+from chicken_traffic.controller import BELIEFS, PASS_TIME_LIMIT, VELOCITY_LIMIT
 from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.penalties import draw_penalty, is_distribution, parse_penalty, typical
 from chicken_traffic.highway.action import ChickenAction
@@ -47,8 +48,12 @@ from chicken_traffic.highway.pedestrian import Pedestrian
 from chicken_traffic.highway.road import CrosswalkRoad, crosswalk_network
 from chicken_traffic.highway.vehicles import ChickenIDMVehicle
 from chicken_traffic.safety import ASSUMPTIONS
+from chicken_traffic.settings import COORDINATE_LIMIT, checked_choice, checked_integer, checked_keys, checked_number, checked_pair
+from chicken_traffic.settings import pass_time as resolved_pass_time
+from chicken_traffic.solver import VALUE_LIMIT
 
 ROAD_NODES = ("0", "1")
+KIND = "highway env"
 
 
 def _box(config: dict, agent: str) -> float:
@@ -58,16 +63,18 @@ def _box(config: dict, agent: str) -> float:
 
 
 def pass_time(config: dict) -> float:
-    """Seconds: configured, else how far apart in time the two centres can reach the conflict point
-    and still touch at FAST: half the time the vehicle's body (plus the pedestrian's) takes to pass
-    the pedestrian's path, plus half the time the pedestrian takes to cross the vehicle's width.
+    """Seconds (:func:`chicken_traffic.settings.pass_time`): configured, "boxes" or, by default (None here),
+    "bodies": how far apart in time the two centres can reach the conflict point and still touch at FAST:
+    half the time the vehicle's body (plus the pedestrian's) takes to pass the pedestrian's path, plus half
+    the time the pedestrian takes to cross the vehicle's width.
 
-    The core's default (one box at FAST, 0.5 s here) suits the pod, whose body is about a box;
+    The core's box default (one box at FAST, 0.5 s here) suits the pod, whose body is about a box;
     a car is 5 m x 2 m, and the pedestrian needs 2 s to walk across it: 1.29 s with the defaults.
     """
-    if config["pass_time"] is not None:
-        return config["pass_time"]
-    return body_pass_time(Vehicle.LENGTH, Vehicle.WIDTH, Pedestrian.LENGTH, config["vehicle_fast_speed"], config["pedestrian_fast_speed"])
+    speeds = config["vehicle_fast_speed"], config["pedestrian_fast_speed"]
+    return resolved_pass_time("bodies" if config["pass_time"] is None else config["pass_time"],
+                              boxes=(_box(config, "vehicle"), speeds[0], _box(config, "pedestrian"), speeds[1]),
+                              bodies=(Vehicle.LENGTH, Vehicle.WIDTH, Pedestrian.LENGTH, *speeds), high=PASS_TIME_LIMIT, kind=KIND)
 
 
 def controller_settings(config: dict) -> dict[str, Any]:
@@ -82,46 +89,42 @@ def controller_settings(config: dict) -> dict[str, Any]:
 
 
 def check_config(config: dict) -> None:
-    """Raise ChickenInputError naming the first scene setting that is out of range."""
-    def require(ok: bool, name: str, allowed: str) -> None:
-        if not ok:
-            raise ChickenInputError(f"{name} must be {allowed}, got {config[name]!r}")
-
-    def is_number(name: str) -> bool:
-        return isinstance(config[name], (int, float)) and not isinstance(config[name], bool) and math.isfinite(config[name])
-
-    def is_count(name: str, low: int = 0) -> bool:
-        return isinstance(config[name], int) and not isinstance(config[name], bool) and config[name] >= low
-
-    def is_range(name: str, low: float) -> bool:
-        value = config[name]
-        return (isinstance(value, (list, tuple)) and len(value) == 2 and all(isinstance(v, (int, float)) and math.isfinite(v) for v in value)
-                and low <= value[0] <= value[1])
-
-    require(is_count("lanes_count", 1), "lanes_count", "an integer >= 1")
-    require(is_count("ego_lane") and config["ego_lane"] < config["lanes_count"], "ego_lane", f"an integer in [0, {config['lanes_count'] - 1}]")
+    """Raise ChickenInputError naming the first scene setting that is unknown or out of range (the game's
+    own settings are checked by the controller)."""
+    checked_keys(config, CrosswalkEnv.default_config(), KIND, open_sections=("observation", "action"))
+    number = partial(checked_number, kind=KIND)
+    checked_integer("lanes_count", config["lanes_count"], 1, 1000, kind=KIND)
+    checked_integer("ego_lane", config["ego_lane"], 0, config["lanes_count"] - 1, kind=KIND)
     for name in ("pedestrians_count", "vehicles_count"):
-        require(is_count(name), name, "an integer >= 0")
-    for name in ("vehicle_fast_speed", "pedestrian_fast_speed", "road_length", "crosswalk_width", "vehicles_density", "duration", "policy_frequency", "simulation_frequency"):
-        require(is_number(name) and config[name] > 0, name, "a number > 0")
-    for name in ("pedestrian_rate", "pedestrian_arrival_spread"):
-        require(is_number(name) and config[name] >= 0, name, "a number >= 0")
-    require(is_number("crosswalk_x") and 0 < config["crosswalk_x"] < config["road_length"], "crosswalk_x", f"a number in (0, {config['road_length']})")
-    require(is_range("ego_distance", 0) and config["ego_distance"][1] < config["crosswalk_x"], "ego_distance",
-            f"[min, max] with 0 <= min <= max < crosswalk_x = {config['crosswalk_x']}")
-    require(is_range("pedestrian_kerb_distance", 0), "pedestrian_kerb_distance", "[min, max] metres with 0 <= min <= max")
-    require(config["beliefs"] in BELIEFS, "beliefs", " or ".join(repr(b) for b in BELIEFS))
+        checked_integer(name, config[name], 0, 100000, kind=KIND)
+    for name in ("vehicle_fast_speed", "pedestrian_fast_speed"):
+        number(name, config[name], 0.0, VELOCITY_LIMIT, unit="m/s")
+    for name in ("road_length", "crosswalk_width"):
+        number(name, config[name], 0.0, COORDINATE_LIMIT, unit="m")
+    number("duration", config["duration"], 0.0, COORDINATE_LIMIT, unit="s")
+    for name in ("vehicles_density", "policy_frequency", "simulation_frequency"):
+        number(name, config[name], 0.0, VALUE_LIMIT, unit="Hz" if name.endswith("frequency") else "")
+    number("pedestrian_rate", config["pedestrian_rate"], 0.0, VALUE_LIMIT, low_inclusive=True, unit="1/s")
+    number("pedestrian_arrival_spread", config["pedestrian_arrival_spread"], 0.0, COORDINATE_LIMIT, low_inclusive=True, unit="s")
+    before = math.nextafter(config["road_length"], 0.0)  # the crosswalk lies inside the road
+    number("crosswalk_x", config["crosswalk_x"], 0.0, before, unit="m")
+    checked_pair("ego_distance", config["ego_distance"], 0.0, math.nextafter(config["crosswalk_x"], 0.0), low_inclusive=True, unit="m",
+                 kind=KIND)
+    checked_pair("pedestrian_kerb_distance", config["pedestrian_kerb_distance"], 0.0, COORDINATE_LIMIT, low_inclusive=True, unit="m", kind=KIND)
+    checked_choice("beliefs", config["beliefs"], BELIEFS, kind=KIND)
     for name in ("vehicle_u_crash", "pedestrian_u_crash"):
-        spread = is_distribution(parse_penalty(name, config[name]))
-        require(not spread or config["beliefs"] == "own", "beliefs", f"'own' where {name} is a distribution (each agent plays its own game)")
-    require(config["safety"] in SAFETY_MODES, "safety", " or ".join(repr(m) for m in SAFETY_MODES))
-    require(config["envelope_assumption"] in ASSUMPTIONS, "envelope_assumption", " or ".join(repr(a) for a in ASSUMPTIONS))
-    require(is_number("vehicle_decel_mps2") and config["vehicle_decel_mps2"] > 0, "vehicle_decel_mps2", "a number > 0")
-    require(is_number("vehicle_emergency_decel_mps2") and config["vehicle_emergency_decel_mps2"] >= config["vehicle_decel_mps2"],
-            "vehicle_emergency_decel_mps2", "a number >= vehicle_decel_mps2")
-    require(is_number("envelope_stop_margin_m") and config["envelope_stop_margin_m"] >= 0, "envelope_stop_margin_m", "a number >= 0")
-    require(config["envelope_reaction_s"] is None or (is_number("envelope_reaction_s") and config["envelope_reaction_s"] >= 0),
-            "envelope_reaction_s", "None (one decision period) or a number >= 0")
+        if is_distribution(parse_penalty(f"{KIND} setting {name!r}", config[name])) and config["beliefs"] != "own":
+            raise ChickenInputError(f"{KIND} setting 'beliefs' must be 'own' where {name} is a distribution (each agent plays its own game), "
+                                    f"got {config['beliefs']!r}")
+    checked_choice("safety", config["safety"], SAFETY_MODES, kind=KIND)
+    checked_choice("envelope_assumption", config["envelope_assumption"], ASSUMPTIONS, kind=KIND)
+    number("vehicle_decel_mps2", config["vehicle_decel_mps2"], 0.0, VELOCITY_LIMIT, unit="m/s^2")
+    number("vehicle_emergency_decel_mps2", config["vehicle_emergency_decel_mps2"], config["vehicle_decel_mps2"], VELOCITY_LIMIT,
+           low_inclusive=True, unit="m/s^2 (at least vehicle_decel_mps2)")
+    number("envelope_stop_margin_m", config["envelope_stop_margin_m"], 0.0, COORDINATE_LIMIT, low_inclusive=True, unit="m")
+    number("envelope_reaction_s", config["envelope_reaction_s"], 0.0, COORDINATE_LIMIT, low_inclusive=True, unit="s (None: one decision period)",
+           optional=True)
+    pass_time(config)
 
 
 class CrosswalkEnv(AbstractEnv):

@@ -7,26 +7,30 @@ or out of range raises one ChickenInputError naming the key and what is allowed.
 from __future__ import annotations
 
 import copy
-import math
 import tomllib
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
-from chicken_traffic.controller import BELIEFS, body_pass_time
+from chicken_traffic.controller import BELIEFS, PASS_TIME_LIMIT
 from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.penalties import is_distribution, parse_penalty
 from chicken_traffic.safety import ASSUMPTIONS
+from chicken_traffic.settings import PASS_TIME_CHOICES, checked_bool, checked_choice, checked_integer, checked_number, checked_pair, merged_settings
+from chicken_traffic.settings import pass_time as resolved_pass_time
 from chicken_traffic.sumo.policies import VEHICLE_POLICIES as POLICY_REGISTRY
 
 VEHICLE_POLICIES = tuple(POLICY_REGISTRY)
 PEDESTRIAN_POLICIES = ("chicken", "sumo-default", "assertive")
 DEMAND_KINDS = ("routes", "random")
 ARRIVALS = ("poisson", "regular")
-PASS_TIMES = ("boxes", "bodies")
 SAFETY_MODES = ("envelope", "none")
 MAX_SEED = 2**31 - 1
 """SUMO's ``--seed`` is a C ``int``: a larger seed stops SUMO before it starts."""
+KIND = "scenario"
+_number = partial(checked_number, kind=KIND, low_inclusive=True)
+_choice = partial(checked_choice, kind=KIND)
 
 
 def default_config() -> dict[str, Any]:
@@ -99,17 +103,13 @@ def default_config() -> dict[str, Any]:
     }
 
 
-def pass_time(config: dict[str, Any]) -> float | None:
-    """The controller's ``pass_time`` for a scenario (None: the controller's box-based default).
-
-    "bodies": :func:`chicken_traffic.body_pass_time` of the vehicle's and the pedestrian's bodies.
-    """
-    v, p = config["vehicles"], config["pedestrians"]
-    if config["pass_time_s"] == "boxes":
-        return None
-    if config["pass_time_s"] == "bodies":
-        return body_pass_time(v["length_m"], v["width_m"], p["width_m"], v["speed_mps"], p["speed_mps"])
-    return float(config["pass_time_s"])
+def pass_time(config: dict[str, Any]) -> float:
+    """The controller's ``pass_time`` for a scenario (:func:`chicken_traffic.settings.pass_time`): seconds,
+    "boxes" (the controller's box default) or "bodies" (the vehicle's and the pedestrian's bodies)."""
+    v, p, b = config["vehicles"], config["pedestrians"], config["boxes"]
+    return resolved_pass_time(config["pass_time_s"], boxes=(b["vehicle_m"], v["speed_mps"], b["pedestrian_m"], p["speed_mps"]),
+                              bodies=(v["length_m"], v["width_m"], p["width_m"], v["speed_mps"], p["speed_mps"]),
+                              high=PASS_TIME_LIMIT, name="pass_time_s", kind=KIND)
 
 
 @dataclass(frozen=True)
@@ -138,7 +138,7 @@ class Scenario:
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario TOML file."""
     path = Path(path)
-    return Scenario(path, validate(_merge(default_config(), read_toml(path, "scenario"), "")))
+    return Scenario(path, validate(merged_settings(default_config(), read_toml(path, "scenario"), KIND)))
 
 
 def read_toml(path: Path, what: str) -> dict[str, Any]:
@@ -151,58 +151,19 @@ def read_toml(path: Path, what: str) -> dict[str, Any]:
         raise ChickenInputError(f"{what} {path} is not valid TOML: {exc}") from None
 
 
-def _merge(defaults: dict[str, Any], given: dict[str, Any], prefix: str) -> dict[str, Any]:
-    merged = copy.deepcopy(defaults)
-    for key, value in given.items():
-        name = prefix + key
-        if key not in defaults:
-            raise ChickenInputError(f"unknown scenario key {name!r}; allowed: {', '.join(prefix + k for k in defaults)}")
-        if isinstance(defaults[key], dict):
-            if not isinstance(value, dict):
-                raise ChickenInputError(f"scenario key {name!r} must be a table [{name}]")
-            merged[key] = _merge(defaults[key], value, name + ".")
-        else:
-            merged[key] = value
-    return merged
-
-
-def _number(name: str, value: Any, low: float, high: float = math.inf, low_open: bool = False) -> float:
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-    if not ok or value < low or value > high or (low_open and value == low):
-        bracket = "(" if low_open else "["
-        raise ChickenInputError(f"scenario key {name!r} must be a number in {bracket}{low:g}, {high:g}], got {value!r}")
-    return float(value)
-
-
-def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> str:
-    if value not in allowed:
-        raise ChickenInputError(f"scenario key {name!r} must be one of {', '.join(allowed)}, got {value!r}")
-    return value
-
-
 def _routes(name: str, value: Any) -> list[list[str]]:
     if not isinstance(value, list) or not all(
         isinstance(route, list) and len(route) == 2 and all(isinstance(edge, str) and edge for edge in route) for route in value
     ):
-        raise ChickenInputError(f"scenario key {name!r} must be a list of [from_edge, to_edge] pairs, got {value!r}")
+        raise ChickenInputError(f"scenario setting {name!r} must be a list of [from_edge, to_edge] pairs, got {value!r}")
     return value
-
-
-def _interval(name: str, value: Any) -> list[float]:
-    if not (isinstance(value, list) and len(value) == 2):
-        raise ChickenInputError(f"scenario key {name!r} must be [min, max], got {value!r}")
-    low, high = (_number(name, v, 0.0, 1e4) for v in value)
-    if low > high:
-        raise ChickenInputError(f"scenario key {name!r} must have min <= max, got {value!r}")
-    return [low, high]
 
 
 def _envelope(t: dict[str, Any]) -> None:
     p = "envelope."
     for key in ("band_margin_m", "stop_margin_m", "leader_gap_m"):
         t[key] = _number(p + key, t[key], 0.0, 100.0)
-    if t["reaction_s"] != "period":
-        t["reaction_s"] = _number(p + "reaction_s (or 'period')", t["reaction_s"], 0.0, 10.0)
+    t["reaction_s"] = _number(p + "reaction_s", t["reaction_s"], 0.0, 10.0, unit="s", words=("period",))
     _choice(p + "assumption", t["assumption"], ASSUMPTIONS)
 
 
@@ -212,14 +173,14 @@ def _ttc_margin(t: dict[str, Any]) -> None:
                 "stopped_pedestrian_speed_mps"):
         t[key] = _number(p + key, t[key], 0.0, 600.0)
     for key in ("min_vehicle_speed_mps", "min_pedestrian_speed_mps"):
-        t[key] = _number(p + key, t[key], 0.0, 100.0, low_open=True)
+        t[key] = _number(p + key, t[key], 0.0, 100.0, low_inclusive=False)
     distances, timeouts = t["no_intention_distance_m"], t["no_intention_timeout_s"]
     for key, values in (("no_intention_distance_m", distances), ("no_intention_timeout_s", timeouts)):
         if not isinstance(values, list) or not values:
-            raise ChickenInputError(f"scenario key '{p}{key}' must be a non-empty list of numbers, got {values!r}")
+            raise ChickenInputError(f"scenario setting '{p}{key}' must be a non-empty list of numbers, got {values!r}")
         t[key] = [_number(p + key, v, 0.0, 1e4) for v in values]
     if len(distances) != len(timeouts) or any(b <= a for a, b in zip(t["no_intention_distance_m"], t["no_intention_distance_m"][1:])):
-        raise ChickenInputError(f"scenario keys '{p}no_intention_distance_m' (ascending) and '{p}no_intention_timeout_s' "
+        raise ChickenInputError(f"scenario settings '{p}no_intention_distance_m' (ascending) and '{p}no_intention_timeout_s' "
                                 f"must be lists of the same length, got {distances!r} and {timeouts!r}")
 
 
@@ -227,62 +188,60 @@ def validate(config: dict[str, Any]) -> dict[str, Any]:
     """Check every value of a merged config; returns it with numbers as floats."""
     c = config
     if not isinstance(c["name"], str):
-        raise ChickenInputError(f"scenario key 'name' must be a string, got {c['name']!r}")
+        raise ChickenInputError(f"scenario setting 'name' must be a string, got {c['name']!r}")
     if not (isinstance(c["net"], str) and c["net"]):
-        raise ChickenInputError(f"scenario key 'net' must be a net name or a .net.xml path, got {c['net']!r}")
-    c["duration_s"] = _number("duration_s", c["duration_s"], 0.0, 86400.0, low_open=True)
+        raise ChickenInputError(f"scenario setting 'net' must be a net name or a .net.xml path, got {c['net']!r}")
+    c["duration_s"] = _number("duration_s", c["duration_s"], 0.0, 86400.0, low_inclusive=False)
     c["step_length_s"] = _number("step_length_s", c["step_length_s"], 0.001, 10.0)
     steps = c["duration_s"] / c["step_length_s"]
     if steps < 1 - 1e-9 or abs(steps - round(steps)) > 1e-9 * max(1.0, steps):  # SUMO would run a different time
-        raise ChickenInputError(f"scenario key 'duration_s' must be a whole number of steps of step_length_s = "
+        raise ChickenInputError(f"scenario setting 'duration_s' must be a whole number of steps of step_length_s = "
                                 f"{c['step_length_s']:g} s (at least one), got {c['duration_s']:g}")
     c["decision_period_s"] = _number("decision_period_s", c["decision_period_s"], c["step_length_s"], 60.0)
     if abs(round(c["decision_period_s"] / c["step_length_s"]) * c["step_length_s"] - c["decision_period_s"]) > 1e-9:
-        raise ChickenInputError("scenario key 'decision_period_s' must be a whole multiple of 'step_length_s'")
-    if isinstance(c["seed"], bool) or not isinstance(c["seed"], int) or not 0 <= c["seed"] <= MAX_SEED:
-        raise ChickenInputError(f"scenario key 'seed' must be an integer in [0, {MAX_SEED}] (SUMO's seed range), got {c['seed']!r}")
+        raise ChickenInputError("scenario setting 'decision_period_s' must be a whole multiple of 'step_length_s'")
+    checked_integer("seed", c["seed"], 0, MAX_SEED, kind=KIND)
     _choice("policy", c["policy"], VEHICLE_POLICIES)
     c["chicken_share"] = _number("chicken_share", c["chicken_share"], 0.0, 1.0)
-    c["lookahead_s"] = _number("lookahead_s", c["lookahead_s"], 0.0, 600.0, low_open=True)
-    if c["pass_time_s"] not in PASS_TIMES:
-        c["pass_time_s"] = _number("pass_time_s (or one of " + ", ".join(PASS_TIMES) + ")", c["pass_time_s"], 0.0, 600.0, low_open=True)
+    c["lookahead_s"] = _number("lookahead_s", c["lookahead_s"], 0.0, 600.0, low_inclusive=False)
     for table in ("vehicles", "pedestrians"):
         t, p = c[table], f"{table}."
         _choice(p + "demand", t["demand"], DEMAND_KINDS)
         _choice(p + "arrivals", t["arrivals"], ARRIVALS)
         t["per_hour"] = _number(p + "per_hour", t["per_hour"], 0.0, 1e6)
         _routes(p + "routes", t["routes"])
-        t["speed_mps"] = _number(p + "speed_mps", t["speed_mps"], 0.0, 100.0, low_open=True)
-        t["width_m"] = _number(p + "width_m", t["width_m"], 0.0, 10.0, low_open=True)
+        t["speed_mps"] = _number(p + "speed_mps", t["speed_mps"], 0.0, 100.0, low_inclusive=False)
+        t["width_m"] = _number(p + "width_m", t["width_m"], 0.0, 10.0, low_inclusive=False)
     v = c["vehicles"]
     for key in ("length_m", "accel_mps2", "decel_mps2", "emergency_decel_mps2"):
-        v[key] = _number("vehicles." + key, v[key], 0.0, 100.0, low_open=True)
+        v[key] = _number("vehicles." + key, v[key], 0.0, 100.0, low_inclusive=False)
     v["start_distance_m"] = _number("vehicles.start_distance_m", v["start_distance_m"], 0.0, 1e4)
     ped = c["pedestrians"]
     _choice("pedestrians.policy", ped["policy"], PEDESTRIAN_POLICIES)
-    ped["start_distance_m"] = _interval("pedestrians.start_distance_m", ped["start_distance_m"])
-    ped["start_delay_s"] = _interval("pedestrians.start_delay_s", ped["start_delay_s"])
-    if not isinstance(ped["paired"], bool):
-        raise ChickenInputError(f"scenario key 'pedestrians.paired' must be true or false, got {ped['paired']!r}")
+    for key in ("start_distance_m", "start_delay_s"):
+        ped[key] = list(checked_pair("pedestrians." + key, ped[key], 0.0, 1e4, low_inclusive=True, kind=KIND))
+    checked_bool("pedestrians.paired", ped["paired"], kind=KIND)
     if ped["paired"] and ped["demand"] != "routes":
-        raise ChickenInputError("scenario key 'pedestrians.paired' needs pedestrians.demand = 'routes'")
+        raise ChickenInputError("scenario setting 'pedestrians.paired' needs pedestrians.demand = 'routes'")
     penalties = c["penalties"]
     _choice("penalties.beliefs", penalties["beliefs"], BELIEFS)
     for key in ("vehicle_s", "pedestrian_s"):
-        penalties[key] = parse_penalty(f"scenario key 'penalties.{key}'", penalties[key])
+        penalties[key] = parse_penalty(f"scenario setting 'penalties.{key}'", penalties[key])
         if is_distribution(penalties[key]) and penalties["beliefs"] != "own":
-            raise ChickenInputError(f"scenario key 'penalties.{key}' is a distribution, which needs penalties.beliefs = 'own' "
+            raise ChickenInputError(f"scenario setting 'penalties.{key}' is a distribution, which needs penalties.beliefs = 'own' "
                                     "(each agent plays its own symmetric game)")
     for key in ("vehicle_m", "pedestrian_m"):
-        c["boxes"][key] = _number(f"boxes.{key}", c["boxes"][key], 0.0, 1e7, low_open=True)
+        c["boxes"][key] = _number(f"boxes.{key}", c["boxes"][key], 0.0, 1e7, low_inclusive=False)
+    if c["pass_time_s"] not in PASS_TIME_CHOICES:
+        c["pass_time_s"] = pass_time(c)
     _ttc_margin(c["ttc_margin"])
     _choice("safety", c["safety"], SAFETY_MODES)
     _envelope(c["envelope"])
     if v["emergency_decel_mps2"] < v["decel_mps2"]:
-        raise ChickenInputError(f"scenario key 'vehicles.emergency_decel_mps2' must be at least vehicles.decel_mps2 "
+        raise ChickenInputError(f"scenario setting 'vehicles.emergency_decel_mps2' must be at least vehicles.decel_mps2 "
                                 f"({v['decel_mps2']:g}), got {v['emergency_decel_mps2']:g}")
     for table in ("vehicles", "pedestrians"):
         t = c[table]
         if t["demand"] == "routes" and t["per_hour"] > 0 and not t["routes"]:
-            raise ChickenInputError(f"scenario key '{table}.routes' must list [from_edge, to_edge] pairs when demand is 'routes'")
+            raise ChickenInputError(f"scenario setting '{table}.routes' must list [from_edge, to_edge] pairs when demand is 'routes'")
     return c
