@@ -195,3 +195,36 @@ def test_a_publisher_of_another_type_is_loud(tmp_path, monkeypatch):
     assert all(c == m.Twist() for c in found["commands"]), "blind: the zero Twist"
     levels = {s.name: s.level for array in found["diagnostics"] for s in array.status}
     assert levels[TOPICS_NAME] == m.DiagnosticStatus.ERROR
+
+
+def test_a_wrong_writer_beside_the_right_one_is_named_until_it_leaves(tmp_path, monkeypatch):
+    """The pod's detector and, beside it, a vision_msgs writer on /yolo/detections_3d: the node names the stray one
+    though it hears the right one, and the problem clears (an INFO line) once that writer is deleted."""
+    from cyclonedds.domain import DomainParticipant
+    from cyclonedds.pub import DataWriter
+    from cyclonedds.topic import Topic
+
+    from vehicle_io.transport_cyclone import ROS_DEFAULT_QOS
+
+    monkeypatch.setenv("CYCLONEDDS_URI", loopback_config())
+    domain = next(DOMAINS)
+    process = start_pod_node(domain, tmp_path / "stray.mcap", 20.0)
+    peer = Peer(domain, yolov8=True)
+    stray = DomainParticipant(domain)
+    writer = DataWriter(stray, Topic(stray, "rt/yolo/detections_3d", m.Detection3DArray, qos=ROS_DEFAULT_QOS), qos=ROS_DEFAULT_QOS)
+    scene = Scene(peer)
+    try:
+        named = scene.until(lambda s: "/yolo/detections_3d" in s["topics"], 3.0)
+        writer.__del__()
+        stray.__del__()
+        cleared = scene.until(lambda s: s["topics"] == {}, 3.0)
+    finally:
+        peer.close()
+        process.send_signal(signal.SIGINT)
+        returncode, stderr = finish(process, 15.0)
+    assert returncode == 0, stderr
+    assert named is not None and "a publisher has vision_msgs/msg/Detection3DArray" in named["topics"]["/yolo/detections_3d"]
+    assert named["reason"] == "game" or any(s["reason"] == "game" for s in scene.statuses), "the right writer is heard meanwhile"
+    assert cleared is not None, scene.statuses[-1]["topics"]
+    assert stderr.count("type mismatch on /yolo/detections_3d") == 1
+    assert "/yolo/detections_3d has a publisher of yolov8_msgs/msg/DetectionArray now" in stderr

@@ -86,7 +86,8 @@ class CycloneTransport:
         self._conditions: list[ReadCondition] = []
         self._topics: dict[str, Topic] = {}
         self._publications = BuiltinDataReader(self.participant, BuiltinTopicDcpsPublication)
-        self._alive_publications = ReadCondition(self._publications, SampleState.Any | ViewState.Any | InstanceState.Alive)
+        self._writers_known: dict[Any, tuple[str, str]] = {}
+        """Every other participant's alive writer discovery reported: key -> (DDS topic, DDS type)."""
         self._stopped = False
 
     def _topic(self, name: str, message_type: type) -> Topic:
@@ -109,10 +110,24 @@ class CycloneTransport:
         self._readers.append((reader, callback))
 
     def publisher_types(self, topic: str) -> list[str]:
-        """The ROS 2 type names of the other participants' writers on ``topic`` that discovery knows alive now."""
+        """The ROS 2 type names of the other participants' writers on ``topic`` that discovery knows alive now.
+
+        Discovery's news since the last call is taken (a writer alive, or gone: its key disposed) into a table, so a
+        call costs a dictionary scan, not a decoding of every writer of the domain.
+        """
         own = self.participant.guid
-        alive = self._publications.read(N=4096, condition=self._alive_publications)
-        return [ros_name_of_dds_type(p.type_name) for p in alive if p.topic_name == "rt" + topic and p.participant_key != own]
+        while True:
+            news = self._publications.take(N=TAKE_BATCH)
+            for writer in news:
+                if isinstance(writer, InvalidSample):  # no key to go by
+                    continue
+                if writer.sample_info.instance_state == InstanceState.Alive and writer.participant_key != own:
+                    self._writers_known[writer.key] = (writer.topic_name, writer.type_name)
+                else:
+                    self._writers_known.pop(writer.key, None)
+            if len(news) < TAKE_BATCH:
+                break
+        return [ros_name_of_dds_type(kind) for name, kind in self._writers_known.values() if name == "rt" + topic]
 
     @staticmethod
     def now_ns() -> int:
@@ -174,7 +189,7 @@ class CycloneTransport:
         """
         for condition in self._conditions:
             self._waitset.detach(condition)
-        entities = [*self._conditions, *(reader for reader, _ in self._readers), *self._writers, self._alive_publications, self._publications,
+        entities = [*self._conditions, *(reader for reader, _ in self._readers), *self._writers, self._publications,
                     self._waitset, *self._topics.values(), self.participant]
         for entity in entities:
             entity.__del__()  # dds_delete now; the later __del__ of the Python object is then a no-op
