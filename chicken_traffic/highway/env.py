@@ -157,7 +157,7 @@ class CrosswalkEnv(AbstractEnv):
             # the game
             "vehicle_fast_speed": 10.0, "pedestrian_fast_speed": 1.4,  # [m/s]
             "vehicle_box": None, "pedestrian_box": None,  # [m]; None: fast_speed / (2 * policy_frequency)
-            "pass_time": None,  # [s] None: from the bodies, see pass_time()
+            "pass_time": None,  # [s], "boxes" or "bodies"; None: "bodies", see pass_time()
             "slow_multiplier": 0.5, "max_boxes": 2000,
             "vehicle_u_crash": 100.0,  # [s] the vehicles' (and the ego's) crash penalty: the pod's
             "pedestrian_u_crash": 3.0,  # [s] the pedestrians' penalty: the paper's fit
