@@ -239,7 +239,9 @@ def test_rgb_array_frames_show_road_crosswalk_vehicles_and_pedestrians():
 
 @pytest.mark.parametrize("config, message", [({"pedestrians_count": -1}, "pedestrians_count"), ({"ego_lane": 2}, "ego_lane"),
                                              ({"crosswalk_x": 500.0}, "crosswalk_x"), ({"ego_distance": [90.0, 50.0]}, "ego_distance"),
-                                             ({"vehicle_u_crash": -1.0}, "u_crash"), ({"pedestrian_rate": float("nan")}, "pedestrian_rate")])
+                                             ({"vehicle_u_crash": -1.0}, "u_crash"), ({"pedestrian_rate": float("nan")}, "pedestrian_rate"),
+                                             ({"lane_count": 3}, r"^unknown highway env setting\(s\) lane_count; allowed: .*, lanes_count, "),
+                                             ({"pass_time": 0.0}, r"'pass_time' must be a number in \(0, 1e\+13\] s or None or 'boxes' or 'bodies', got 0.0$")])
 def test_bad_configuration_is_one_clear_error(config, message):
     with pytest.raises(ChickenInputError, match=message):
         make(**config)
