@@ -63,7 +63,7 @@ BEYOND_HORIZON = "beyond-horizon"
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """Every setting of :class:`ChickenController`; defaults are the pod's (MODEL.md)."""
+    """Every setting of :class:`ChickenController`; defaults are the pod's (docs/model.md)."""
 
     u_crash: float = 100.0
     """The vehicle's crash penalty in seconds (positive)."""

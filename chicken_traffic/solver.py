@@ -258,7 +258,7 @@ def select_equilibrium(
     Pure profile (a_Y, a_X) is an equilibrium when neither gains by switching, e.g. (SLOW, SLOW)
     when ``y_gain_vs_slow >= 0`` and ``x_gain_vs_slow >= 0``. The completely mixed one makes
     each player indifferent, ``q * y_gain_vs_slow + (1 - q) * y_gain_vs_fast = 0``, so
-    ``q = y_gain_vs_fast / (y_gain_vs_fast - y_gain_vs_slow)`` (MODEL.md's
+    ``q = y_gain_vs_fast / (y_gain_vs_fast - y_gain_vs_slow)`` (docs/model.md's
     ``(A11 - A01) / (A00 - A01 - A10 + A11)``) and likewise ``p`` from X's gains; it exists when
     each player's two gains have strictly opposite signs.
 

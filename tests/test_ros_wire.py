@@ -187,7 +187,7 @@ def test_field_names_and_order_match_the_definitions(ros_type):
 
 
 def test_game_info_is_the_pods_definition():
-    """GameInfo carries exactly the pod's fields (MODEL.md), from the shipped .msg file."""
+    """GameInfo carries exactly the pod's fields (docs/model.md), from the shipped .msg file."""
     assert [f.name for f in fields(m.GameInfo)] == [
         "header", "game_played", "yielding", "player1discrete", "player2discrete",
         "player1yieldprob", "player2yieldprob", "player1_pose", "player2_pose",

@@ -8,8 +8,8 @@ from hypothesis import strategies as st
 from chicken_traffic import ChickenInputError, Solution, X, Y, solve, solve_many, solve_table
 from chicken_traffic.reference import reference_solve, rows_solve
 
-MODEL_MD_P100 = [0.4987, 0.6617, 0.5923, 0.6130, 0.5958, 0.5885, 0.5697, 0.5453, 0.5097, 0.4636]
-MODEL_MD_P3 = [0.4545, 0.4835, 0.3882, 0.3451, 0.2714, 0.2194, 0.1651, 0.1261, 0.0919, 0.0680]
+MODEL_P100 = [0.4987, 0.6617, 0.5923, 0.6130, 0.5958, 0.5885, 0.5697, 0.5453, 0.5097, 0.4636]
+MODEL_P3 = [0.4545, 0.4835, 0.3882, 0.3451, 0.2714, 0.2194, 0.1651, 0.1261, 0.0919, 0.0680]
 
 
 @pytest.mark.parametrize(
@@ -25,7 +25,7 @@ def test_equals_nashpy_reference_on_every_cell(u_crash, size):
 
 
 def test_model_md_diagonal_numbers():
-    for penalty, expected in ((100.0, MODEL_MD_P100), (3.0, MODEL_MD_P3)):
+    for penalty, expected in ((100.0, MODEL_P100), (3.0, MODEL_P3)):
         probs, _ = solve(penalty, size=12).diagonal()
         np.testing.assert_allclose(probs[2:12, Y], expected, atol=5e-5)
         np.testing.assert_allclose(probs[2:, Y], probs[2:, X], atol=1e-12)
@@ -36,7 +36,7 @@ def test_model_md_diagonal_numbers():
 def test_two_two_closed_form(penalty, u_time):
     """At (2, 2) the mixed equilibrium is p = (c - t/2) / (2c - t/2) for penalty c > t/2.
 
-    MODEL.md writes it as (u + 0.5) / (2u + 0.5) with u = -c the crash utility and t = 1.
+    docs/model.md writes it as (u + 0.5) / (2u + 0.5) with u = -c the crash utility and t = 1.
     """
     if penalty <= u_time / 2 * 1.01:
         return
@@ -171,8 +171,8 @@ def test_solve_many_equals_solving_each_game_on_its_own(games, size):
 def test_solve_many_takes_symmetric_penalties_or_pairs_and_keeps_their_order():
     symmetric = solve_many([100.0, 3.0, 100.0], 12)
     assert [t.u_crash for t in symmetric] == [(100.0, 100.0), (3.0, 3.0), (100.0, 100.0)]
-    # MODEL.md's diagonals, (2, 2) to (11, 11), for each game in its place
-    for table, expected in zip(symmetric, (MODEL_MD_P100, MODEL_MD_P3, MODEL_MD_P100)):
+    # docs/model.md's diagonals, (2, 2) to (11, 11), for each game in its place
+    for table, expected in zip(symmetric, (MODEL_P100, MODEL_P3, MODEL_P100)):
         np.testing.assert_allclose(table.diagonal()[0][2:, Y], expected, atol=5e-5)
     mixed = solve_many([[3.0, 100.0], [100.0, 3.0]], 12)
     # swapping the players swaps the table: Y's probabilities of one are X's of the other, transposed
@@ -303,9 +303,9 @@ def test_extreme_penalties_and_time_costs_match_a_high_precision_recursion(u_cra
 
 
 def test_the_decimal_recursion_is_the_paper_game():
-    """The second method itself against MODEL.md's numbers, so that the test above compares with the game."""
+    """The second method itself against docs/model.md's numbers, so that the test above compares with the game."""
     probs, _ = decimal_diagonal((100.0, 100.0), 12, 1.0, digits=40)
-    np.testing.assert_allclose(probs[:, 0], MODEL_MD_P100, atol=5e-5)
+    np.testing.assert_allclose(probs[:, 0], MODEL_P100, atol=5e-5)
 
 
 @pytest.mark.parametrize(

@@ -23,7 +23,7 @@ LIMIT = 1e300
 
 
 def default_config() -> dict[str, Any]:
-    """Every setting and its default: the pod's topics, frames and numbers (MODEL.md)."""
+    """Every setting and its default: the pod's topics, frames and numbers (docs/model.md)."""
     return {
         "topics": {
             "pose": "/localization_pose",
