@@ -68,8 +68,8 @@ import logging
 import math
 import secrets
 from collections import Counter
-from dataclasses import asdict, dataclass, replace
 from collections.abc import Callable
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -77,7 +77,7 @@ import numpy as np
 from chicken_traffic.controller import FAST, SLOW, BatchDecision, ChickenController
 from chicken_traffic.safety import FREE, slowest_per_agent
 from vehicle_io.envelope import FAILED, INACTIVE, OFF, STOPPING, EnvelopeStatus, PodEnvelope
-from vehicle_io.messages import Detection3D, Detection3DArray, DetectionArray, Odometry, Path, People, Point, PoseWithCovarianceStamped, Twist, stamp_ns
+from vehicle_io.messages import Detection3DArray, DetectionArray, Odometry, Path, People, Point, PoseWithCovarianceStamped, Twist, stamp_ns
 from vehicle_io.modulation import forward_speed, is_finite_twist, modulate
 from vehicle_io.tracking import PedestrianTracker, Track
 
