@@ -118,7 +118,7 @@ class _TimedCounts(list):
         super().__init__()
         self.walls: list[float] = []
         self.steps: list[float] = []
-        self._timed = timed or []
+        self._timed = timed if timed is not None else []  # filled once the run starts: keep this very list
 
     def append(self, count: int) -> None:
         super().append(count)
