@@ -284,29 +284,25 @@ def select_equilibrium(
 
 
 NEAR_FAST_FAST = 1e-9
-"""A stage game whose gains from SLOW against FAST are both within this fraction of its entries'
-size is within rounding of (FAST, FAST): see :func:`_near_fast_fast`."""
-
-
-def _largest_magnitude(*entries: np.ndarray) -> np.ndarray:
-    return np.maximum.reduce([np.abs(entry) for entry in entries])
+"""A stage game whose gains from SLOW against FAST are both smaller than this fraction of the losses
+from SLOW against SLOW is within rounding of (FAST, FAST): see :func:`_near_fast_fast`."""
 
 
 def _near_fast_fast(y_gain_vs_slow: np.ndarray, y_gain_vs_fast: np.ndarray, x_gain_vs_slow: np.ndarray,
-                    x_gain_vs_fast: np.ndarray, scale_y: np.ndarray, scale_x: np.ndarray) -> np.ndarray:
-    """Games where each player loses by SLOW against SLOW and gains next to nothing by SLOW against FAST
-    (``|gain| <= NEAR_FAST_FAST * scale``, the entries' largest magnitude).
+                    x_gain_vs_fast: np.ndarray) -> np.ndarray:
+    """Games where each player loses by SLOW against SLOW and gains next to nothing by SLOW against FAST:
+    ``|gain_vs_fast| < NEAR_FAST_FAST * -gain_vs_slow`` for both.
 
     Far from the conflict (100 boxes and more) the exact gains against FAST are positive and tiny, the
     game a Chicken game whose mixed equilibrium yields with probability 1e-13 and less. The values there
     are about ``u_time * boxes / 2``, so their differences are rounded to ulps of that size (7e-15 at
     50): a gain can come out 0 or negative, the strict test of :func:`select_equilibrium` then finds no
     mixed equilibrium and took a pure (SLOW, FAST), P(SLOW) = 1. The mixed formula, clipped to [0, 1],
-    is the same equilibrium where the signs are right and its limit where rounding flipped them.
-    Degenerate games at special penalties (exact ties near the crash cells) are not near: one gain
-    against FAST is 0 there, the other of the size of ``u_time``."""
-    return ((y_gain_vs_slow < 0) & (x_gain_vs_slow < 0)
-            & (np.abs(y_gain_vs_fast) <= NEAR_FAST_FAST * scale_y) & (np.abs(x_gain_vs_fast) <= NEAR_FAST_FAST * scale_x))
+    is the same equilibrium where the signs are right and its limit where rounding flipped them. The
+    losses against SLOW are about ``u_time / 2``, so the bound stays above the rounding up to millions
+    of boxes. Degenerate games at special penalties (exact ties near the crash cells) are not near:
+    one gain against FAST is 0 there, the other of the size of ``u_time``."""
+    return (np.abs(y_gain_vs_fast) < NEAR_FAST_FAST * -y_gain_vs_slow) & (np.abs(x_gain_vs_fast) < NEAR_FAST_FAST * -x_gain_vs_slow)
 
 
 def play_stage(
@@ -327,7 +323,7 @@ def play_stage(
     the mixed equilibrium's own formula is kept, clipped to [0, 1], whatever the signs rounding left."""
     gains = (a00 - a10, a01 - a11, b00 - b01, b10 - b11)
     p, q = select_equilibrium(*gains)
-    near = _near_fast_fast(*gains, _largest_magnitude(a00, a01, a10, a11), _largest_magnitude(b00, b01, b10, b11))
+    near = _near_fast_fast(*gains)
     if near.any():
         y_slow, y_fast, x_slow, x_fast = gains
         with np.errstate(divide="ignore", invalid="ignore"):  # near: both gains vs SLOW are < 0
