@@ -312,8 +312,10 @@ def test_a_stale_track_is_never_less_constraining_than_standing_there_now(x, y, 
 def test_stale_perception_never_reopens_a_stop(x, y, vx, vy, gaps, commands):
     """Perception falls silent after one sighting: the pose keeps coming, nav2 keeps commanding. Once the envelope has
     stopped the pod at the game's FAST command, no stale decision (no game: FAST) lets it move forward again; the
-    track is never forgotten while nothing reports. (A fresh SLOW draw may keep the option at half speed: not checked.)"""
-    core = moving_pod()
+    track is never forgotten while nothing reports. (A fresh SLOW draw may keep the option at half speed: not checked.)
+    ``perception_timeout`` is set beyond the run: perception's silence would stop the pod before the envelope (and
+    the pod, standing, then reads as able to stop anywhere); this pins the envelope's own stop beneath that one."""
+    core = moving_pod(perception_timeout=1e6)
     seen(core, x, y, velocity=(vx, vy))
     now, stopped = T0, False
     for gap, command in zip(gaps, [*commands, *[FORWARD] * len(gaps)]):
