@@ -324,9 +324,9 @@ def execute(task: RunTask) -> dict[str, Any]:
     if _worker["stopped"]:
         return {"status": "cancelled"}
     _worker.update(running=True, interrupted=False)
-    # a run that started has its directory, even one stopped while its net is still being read
-    task.out_dir.mkdir(parents=True, exist_ok=True)
     try:
+        # a run that started has its directory, even one stopped while its net is still being read
+        task.out_dir.mkdir(parents=True, exist_ok=True)
         # a study's runs are many: their outputs go gzipped (interactions.csv.gz, tripinfo.xml.gz, ...)
         summary = simulate(task.scenario, spec["policy"], spec["pedestrian_policy"], task.out_dir, progress=False,
                            decisions=task.decisions, compressed=True)
