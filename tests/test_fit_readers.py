@@ -360,6 +360,20 @@ def test_a_damaged_chunk_is_skipped_and_the_chunks_after_it_are_read(tmp_path):
     assert columns["vehicle_boxes"] == sorted(set(range(900)) - indices_in(chunks[1]))
 
 
+def test_fit_says_a_recording_was_cut_in_one_line(tmp_path, capsys):
+    """On the command line the loss is one warning line, as an unknown column's is, not Python's two-line
+    ``file:line: RecordingDamagedWarning`` form with the source line under it."""
+    from chicken_traffic.cli import main
+
+    whole = tmp_path / "whole.mcap"
+    chunks = three_chunk_recording(whole)
+    cut = tmp_path / "killed.mcap"
+    cut.write_bytes(whole.read_bytes()[: chunks[2].chunk_start_offset + 100])
+    main(["fit", str(cut), "--out", str(tmp_path / "out"), "--no-plots"])
+    warned = [line for line in capsys.readouterr().err.splitlines() if "cut short" in line or "Warning" in line]
+    assert len(warned) == 1 and warned[0].startswith(f"chicken-traffic fit: warning: {cut}: read ") and "the last 100 of" in warned[0]
+
+
 def test_an_eight_byte_recording_is_one_error_naming_the_file(tmp_path, capsys):
     """Only MCAP's magic: the fit said "Invalid argument" (a seek before the start), naming no file."""
     from chicken_traffic.cli import main

@@ -90,14 +90,17 @@ def _make_output_directory(out: Path) -> None:
 
 
 def _read_warning_of_unknown_columns(fit: ModuleType, data: list[Path], config: dict[str, Any]) -> tuple[list[str], Any]:
-    """The columns the fit did not know, each warning printed as one stderr line, and the observations."""
+    """The columns the fit did not know and the observations; the reading's own warnings (unknown columns,
+    a damaged recording) each printed as one stderr line."""
+    ours = (fit.UnknownColumnsWarning, fit.RecordingDamagedWarning)
     with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", fit.UnknownColumnsWarning)
+        for category in ours:
+            warnings.simplefilter("always", category)
         observations = fit.read_observations(data, config)
     unknown: list[str] = []
     for warning in caught:
-        if isinstance(warning.message, fit.UnknownColumnsWarning):
-            unknown += warning.message.columns
+        if isinstance(warning.message, ours):
+            unknown += getattr(warning.message, "columns", [])
             print(f"chicken-traffic fit: warning: {warning.message}", file=sys.stderr)
         else:  # not ours: shown as it would have been
             warnings.showwarning(warning.message, warning.category, warning.filename, warning.lineno)

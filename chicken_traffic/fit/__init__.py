@@ -59,13 +59,13 @@ from chicken_traffic.fit.likelihood import (
 )
 from chicken_traffic.fit.observations import FAST, FIT_COLUMNS, SLOW, Observations, UnknownColumnsWarning, infer_slow, observations_from_columns
 from chicken_traffic.fit.population import PopulationFit, fit_population, plot_population
-from chicken_traffic.fit.readers import GAME_INFO_TOPIC, read_csv_columns, read_game_info_columns, read_observations, read_parquet_columns
+from chicken_traffic.fit.readers import GAME_INFO_TOPIC, RecordingDamagedWarning, read_csv_columns, read_game_info_columns, read_observations, read_parquet_columns
 from chicken_traffic.fit.report import beta_posterior, fit_report, interval_envelope, plot_fit, write_fit_outputs, write_json, yield_table
 from chicken_traffic.fit.settings import FIT_STATES, PAPER_CANDIDATES, default_config
 
 __all__ = [
     "CHI2_1DOF_95", "FAST", "FIT_COLUMNS", "FIT_STATES", "GAME_INFO_TOPIC", "PAPER_CANDIDATES", "SLOW",
-    "BoxCounts", "FitResult", "Observations", "PopulationFit", "UnknownColumnsWarning",
+    "BoxCounts", "FitResult", "Observations", "PopulationFit", "RecordingDamagedWarning", "UnknownColumnsWarning",
     "beta_posterior", "constant_log_likelihood", "default_config", "filter_observations", "fit_filtered",
     "fit_observations", "fit_population", "fit_report", "fit_u_crash", "fitted_state", "infer_slow",
     "interval_envelope", "log_likelihood", "log_likelihoods", "observations_from_columns", "plot_fit", "plot_population",
