@@ -27,7 +27,11 @@ from vehicle_io.recording import Recording, read_recording  # noqa: E402
 from vehicle_io.replay import replay  # noqa: E402
 from vehicle_io.transport_cyclone import loopback_config  # noqa: E402
 
-DOMAINS = itertools.count(150 + (os.getpid() % 16) * 5)
+FIRST_DOMAIN, LAST_DOMAIN = 150, 232
+"""DDS domains the tests take, one each, apart from a real ROS graph's 0; 232 is the last whose ports fit
+Cyclone's default mapping (domain 233 asks for port 65660)."""
+# started apart per process (concurrent suites on one machine), wrapped within the range
+DOMAINS = (FIRST_DOMAIN + ((os.getpid() % 16) * 5 + i) % (LAST_DOMAIN - FIRST_DOMAIN + 1) for i in itertools.count())
 PERIOD = 0.1  # decisions every 0.1 s instead of 0.5 s: the same code, a faster test
 COMMAND = m.Twist(m.Vector3(0.2, 0.0, 0.0), m.Vector3(0.0, 0.0, 0.3))
 
