@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: run test bench clean
+.PHONY: run test mutation bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -18,6 +18,10 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[all,dev]'
 	touch $@
 
+$(VENV)/.installed-mutation: $(VENV)/.installed-test
+	$(BIN)/python -m pip install --quiet -e '.[all,dev,mutation]'
+	touch $@
+
 # The model curves, then the default study: the five vehicle policies against assertive and Chicken
 # pedestrians at three pedestrian demands, three seeds each (90 SUMO runs; see the README for its time).
 run: $(VENV)/.installed-run
@@ -27,6 +31,12 @@ run: $(VENV)/.installed-run
 
 test: $(VENV)/.installed-test
 	$(BIN)/python -m pytest
+
+# Mutation testing of the safety-critical modules ([tool.mutmut] in pyproject.toml; not in CI: about
+# N minutes), then the score per module; fails on a survivor not listed in tests/equivalent_mutants.toml.
+mutation: $(VENV)/.installed-mutation
+	$(BIN)/mutmut run --max-children 2
+	$(BIN)/python tests/mutation_score.py
 
 # Speed against in-run baselines, printed as ratios (the README's benchmark tables).
 bench: $(VENV)/.installed-test
