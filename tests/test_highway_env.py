@@ -173,19 +173,26 @@ def test_pedestrians_and_traffic_play_fast_or_slow():
 
 
 def test_pedestrians_arrive_at_the_configured_rate_and_leave_after_crossing():
-    env = make(pedestrians_count=0, pedestrian_rate=2.0, vehicles_count=0, duration=60, ego_distance=[10.0, 10.0])
-    env.reset(seed=0)
-    base = env.unwrapped
-    arrivals = 0
-    for _ in range(20):
-        before = set(map(id, base.road.pedestrians))
-        base._update_pedestrians()
-        arrivals += len(set(map(id, base.road.pedestrians)) - before)
-        for pedestrian in base.road.pedestrians:
-            pedestrian.step(1.0)
-    assert 20 <= arrivals <= 60  # Poisson, mean 40
-    low, high = base.road.crosswalk.road_edges
-    assert all(low - 4 < p.position[1] < high + 4 for p in base.road.pedestrians)  # the crossed ones were removed
+    # 2 arrivals a second at 2 decisions a second: Poisson with mean 1 a step (a rate read per step
+    # instead of per second gives 2). 160 steps: a total of 160 +- 3.5 sigma (sqrt(160) = 12.6), and a
+    # per-step variance of 1 +- 3.3 sigma (sqrt(3 / 160) = 0.14; spawning one a step would give 0).
+    env = make(pedestrians_count=0, pedestrian_rate=2.0, vehicles_count=0, duration=60, policy_frequency=2,
+               simulation_frequency=2, ego_distance=[150.0, 150.0])
+    per_step = []
+    for seed in range(8):
+        env.reset(seed=seed)
+        road = env.unwrapped.road
+        seen = set(map(id, road.pedestrians))
+        for _ in range(20):
+            env.step(0)
+            now = set(map(id, road.pedestrians))
+            per_step.append(len(now - seen))
+            seen |= now
+    assert len(per_step) == 160
+    assert abs(sum(per_step) - 160) <= 44
+    assert 0.55 < np.var(per_step) < 1.45
+    low, high = road.crosswalk.road_edges
+    assert all(low - 4 < p.position[1] < high + 4 for p in road.pedestrians)  # the crossed ones were removed
     assert make(**EMPTY).unwrapped.road.pedestrians == []
 
 
