@@ -283,7 +283,7 @@ def test_an_unknown_column_is_a_warning_with_the_close_known_name(tmp_path):
 
     (tmp_path / "typo.csv").write_text(observation_csv().replace("pedestrian_action", "pedestrain_action").replace(",interesting,", ",intresting,"))
     with pytest.warns(UnknownColumnsWarning) as caught:
-        with pytest.raises(ChickenInputError):  # without interesting nor vehicle distances there is nothing to fit
+        with pytest.raises(ChickenInputError, match="^without an interesting column the data needs vehicle_distance_m or vehicle_boxes to compute it$"):
             read_observations(tmp_path / "typo.csv")
     (warning,) = caught
     assert warning.message.columns == ["intresting", "pedestrain_action"]
