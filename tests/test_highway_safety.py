@@ -7,14 +7,15 @@ that changes nothing.
 
 import math
 
+import gymnasium
 import numpy as np
 import pytest
 from highway_env.road.road import Road, RoadNetwork
 from highway_env.vehicle.behavior import IDMVehicle
-from highway_env.vehicle.controller import ControlledVehicle
 from hypothesis import given
 from hypothesis import strategies as st
 
+import chicken_traffic  # noqa: F401  registers the environment
 from chicken_traffic import ChickenInputError
 from chicken_traffic.highway.action import ChickenAction
 from chicken_traffic.highway.vehicles import ChickenIDMVehicle, safe_multiplier
@@ -90,19 +91,16 @@ def test_an_invalid_multiplier_brings_the_vehicle_to_a_stop(junk):
     assert xs[-1] - 100.0 < 10.0**2 / (2 * 0.9 * IDMVehicle.ACC_MAX) + 1.0  # stopped within its braking distance
 
 
-class _Env:
-    """Just what ChickenAction needs: the vehicle it drives."""
-
-    def __init__(self, vehicle):
-        self.vehicle = vehicle
+# The real environment, reset once: ChickenAction drives its ego, which every example resets to FAST.
+CROSSWALK = gymnasium.make("chicken_traffic/Crosswalk-v0", config={"pedestrians_count": 0, "pedestrian_rate": 0.0, "vehicles_count": 0}).unwrapped
+CROSSWALK.reset(seed=0)
 
 
 @given(fast=st.floats(0.1, 40), slow_multiplier=st.floats(0.01, 1), action=st.one_of(st.sampled_from([0, 1, np.int64(1), np.array(0)]), ANYTHING))
 def test_ego_action_never_targets_above_fast_and_rejects_junk(fast, slow_multiplier, action):
-    road = Road(RoadNetwork.straight_road_network(1), np_random=np.random.RandomState(0))
-    ego = ControlledVehicle(road, [10.0, 0.0], speed=fast, target_speed=fast)
-    road.vehicles.append(ego)
-    action_type = ChickenAction(_Env(ego), fast_speed=fast, slow_multiplier=slow_multiplier)
+    ego = CROSSWALK.vehicle
+    ego.target_speed = fast
+    action_type = ChickenAction(CROSSWALK, fast_speed=fast, slow_multiplier=slow_multiplier)
     try:
         valid = np.asarray(action).ndim == 0 and np.asarray(action).item() in (0, 1) and not isinstance(action, (bool, str))
     except (TypeError, ValueError):
@@ -112,11 +110,11 @@ def test_ego_action_never_targets_above_fast_and_rejects_junk(fast, slow_multipl
         assert ego.target_speed == pytest.approx(fast * (slow_multiplier if int(np.asarray(action).item()) == 1 else 1.0))
         assert ego.target_speed <= fast
     else:
-        with pytest.raises(ChickenInputError):
+        with pytest.raises(ChickenInputError, match=r"^action must be 0 \(FAST\) or 1 \(SLOW\), got "):
             action_type.act(action)
         assert ego.target_speed == fast
 
 
 def test_slow_multiplier_outside_unit_interval_is_rejected():
     with pytest.raises(ChickenInputError, match="slow_multiplier"):
-        ChickenAction(_Env(None), slow_multiplier=1.5)
+        ChickenAction(CROSSWALK, slow_multiplier=1.5)
