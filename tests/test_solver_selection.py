@@ -1,0 +1,205 @@
+"""The solver's equilibrium selection on constructed 2x2 stage games (issue 15).
+
+In the solved tables the candidate equilibria never disagree, so a wrong priority would pass every
+table test. Here each stage game is built so that the candidates differ, and the expected choice is
+worked out by hand from the documented rule (``select_equilibrium``'s docstring, docs/model.md
+"Equilibrium selection"): the equilibrium with the smallest ``|P_Y(SLOW) - P_X(SLOW)|``, the first
+in nashpy's order on ties -- (SLOW, SLOW), (SLOW, FAST), (FAST, SLOW), (FAST, FAST), then the
+completely mixed one. Index 0 = SLOW everywhere; A is Y's (row) payoff matrix, B is X's (column).
+A second method, nashpy's support enumeration (the reference the pod's node ran), checks the rule
+on random small-integer games, ties included.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from chicken_traffic.solver import play_stage, select_equilibrium
+
+Matrix = list[list[float]]
+
+
+def gains_of(a: Matrix, b: Matrix) -> tuple[float, float, float, float]:
+    """The four gains ``select_equilibrium`` takes, by its docstring's definition:
+    ``A00 - A10, A01 - A11, B00 - B01, B10 - B11`` (each player's gain from SLOW over FAST
+    against the other's SLOW, then against its FAST)."""
+    return a[0][0] - a[1][0], a[0][1] - a[1][1], b[0][0] - b[0][1], b[1][0] - b[1][1]
+
+
+def selected(a: Matrix, b: Matrix) -> tuple[float, float]:
+    """``(p, q)`` that ``select_equilibrium`` keeps for the one game (A, B)."""
+    p, q = select_equilibrium(*(np.array([g], dtype=float) for g in gains_of(a, b)))
+    return float(p[0]), float(q[0])
+
+
+# (A, B, expected (p, q)), each worked by hand; the comment says which equilibria exist and why the
+# expected one is first under the documented rule.
+GENERIC_GAMES = {
+    # SLOW strictly dominant for both: (SLOW, SLOW) is the only equilibrium
+    "slow-dominant": ([[1, 1], [0, 0]], [[1, 0], [1, 0]], (1.0, 1.0)),
+    # FAST strictly dominant for both (prisoner's dilemma shape): (FAST, FAST) only
+    "fast-dominant": ([[0, 0], [1, 1]], [[0, 1], [0, 1]], (0.0, 0.0)),
+    # Y's SLOW dominant, X's FAST dominant: (SLOW, FAST) only, |p - q| = 1 and still chosen
+    "slow-fast-only": ([[1, 1], [0, 0]], [[0, 1], [0, 1]], (1.0, 0.0)),
+    # the mirror: (FAST, SLOW) only, the profile select_equilibrium falls back to
+    "fast-slow-only": ([[0, 0], [1, 1]], [[1, 0], [1, 0]], (0.0, 1.0)),
+    # coordination: (SLOW, SLOW), (FAST, FAST) and the mixed p = q = 1/3 (X indifferent when
+    # 2p = 1 - p) all have |p - q| = 0; nashpy's order puts (SLOW, SLOW) first
+    "coordination": ([[2, 0], [0, 1]], [[2, 0], [0, 1]], (1.0, 1.0)),
+    # Chicken: (SLOW, FAST), (FAST, SLOW) (|p - q| = 1) and the mixed one. X indifferent:
+    # SLOW pays p*1 + (1-p)*1 = 1, FAST p*3 + (1-p)*(-1) = 4p - 1, so p = 1/2; Y indifferent:
+    # SLOW pays q*1 + (1-q)*1 = 1, FAST q*2 + (1-q)*(-2) = 4q - 2, so q = 3/4. |p - q| = 1/4 < 1: mixed
+    "chicken": ([[1, 1], [2, -2]], [[1, 3], [1, -1]], (0.5, 0.75)),
+    # matching pennies: no pure equilibrium. X: SLOW p*0 + (1-p)*4, FAST p*1: p = 4/5; Y: SLOW
+    # q*1 + (1-q)*(-3), FAST 0: q = 3/4
+    "pennies": ([[1, -3], [0, 0]], [[0, 1], [4, 0]], (0.8, 0.75)),
+}
+
+# Payoff ties, where a weak inequality in an equilibrium test decides; each game is a boundary of
+# one condition (``>= 0`` against ``> 0``, ``<= 0`` against ``< 0``) and of the mixed test's strictness.
+TIED_GAMES = {
+    # every profile is an equilibrium: the first, (SLOW, SLOW)
+    "all-ties": ([[0, 0], [0, 0]], [[0, 0], [0, 0]], (1.0, 1.0)),
+    # Y's gain vs SLOW is 0, X's gains (0, 1): (SLOW, SLOW) holds with equality, as does (SLOW, FAST);
+    # (SLOW, SLOW) comes first. No mixed one: Y's gains (0, 1) are not of strictly opposite signs
+    "y-tie-vs-slow": ([[0, 1], [0, 0]], [[0, 0], [1, 0]], (1.0, 1.0)),
+    # Y's gains (1, 1), X's gain vs SLOW 0: (SLOW, SLOW) with equality for X, and (SLOW, FAST)
+    "x-tie-vs-slow": ([[1, 1], [0, 0]], [[0, 0], [1, 0]], (1.0, 1.0)),
+    # Y's gains (-1, 0), X's (-1, 0): (FAST, FAST) with equality for both; (SLOW, FAST) and
+    # (FAST, SLOW) hold too but have |p - q| = 1
+    "both-tie-vs-fast": ([[0, 0], [1, 0]], [[0, 1], [0, 0]], (0.0, 0.0)),
+    # Y's gains (-1, -1), X's (-1, 0): (FAST, FAST) with equality for X only, and (FAST, SLOW)
+    "x-tie-vs-fast": ([[0, 0], [1, 1]], [[0, 1], [0, 0]], (0.0, 0.0)),
+    # Y's gains (-1, 0), X's (-1, 1): (SLOW, FAST) with equality for Y, and (FAST, SLOW); no
+    # (FAST, FAST) (X gains 1 by SLOW against FAST) and no mixed one (Y's gain vs FAST is 0)
+    "y-tie-slow-fast": ([[0, 0], [1, 0]], [[0, 1], [1, 0]], (1.0, 0.0)),
+    # Y's gains (-1, 1), X's (0, 1): (SLOW, FAST) with equality for X, and (FAST, SLOW)
+    "x-tie-slow-fast": ([[0, 1], [1, 0]], [[0, 0], [1, 0]], (1.0, 0.0)),
+    # Y's gains (-1, 1) (Chicken-like), X's (-1, -1) (FAST dominant): only (SLOW, FAST); Y alone
+    # would mix, but a completely mixed equilibrium needs both players' gains of opposite signs
+    "one-player-mixes": ([[0, 1], [1, 0]], [[0, 1], [0, 1]], (1.0, 0.0)),
+}
+
+
+@pytest.mark.parametrize("a, b, expected", GENERIC_GAMES.values(), ids=GENERIC_GAMES.keys())
+def test_the_documented_priority_on_games_whose_equilibria_differ(a: Matrix, b: Matrix, expected: tuple[float, float]) -> None:
+    """Pure (|p - q| = 0) before mixed before (SLOW, FAST) / (FAST, SLOW); the mixed one by indifference."""
+    assert selected(a, b) == pytest.approx(expected, abs=1e-15)
+
+
+@pytest.mark.parametrize("a, b, expected", TIED_GAMES.values(), ids=TIED_GAMES.keys())
+def test_weak_inequalities_at_payoff_ties(a: Matrix, b: Matrix, expected: tuple[float, float]) -> None:
+    """A player indifferent between its actions still makes a pure profile an equilibrium."""
+    assert selected(a, b) == expected
+
+
+def test_games_are_selected_independently_in_one_call() -> None:
+    """Vectorised over games: every game's choice as on its own, in order."""
+    games = [*GENERIC_GAMES.values(), *TIED_GAMES.values()]
+    columns = np.array([gains_of(a, b) for a, b, _ in games], dtype=float).T
+    p, q = select_equilibrium(*columns)
+    np.testing.assert_allclose(np.stack([p, q], axis=1), [expected for _, _, expected in games], atol=1e-15, rtol=0)
+
+
+def test_the_mixed_equilibrium_scales_with_the_gains_not_their_sum() -> None:
+    """q = g_fast / (g_fast - g_slow) from Y's indifference, p likewise from X's: Y's gains (-1, 3) give
+    q = 3/4, X's (-3, 1) give p = 1/4 (so a formula using g_fast + g_slow, or Y's gains for p, differs)."""
+    p, q = select_equilibrium(np.array([-1.0]), np.array([3.0]), np.array([-3.0]), np.array([1.0]))
+    assert (float(p[0]), float(q[0])) == pytest.approx((0.25, 0.75), abs=1e-15)
+
+
+payoff = st.integers(-2, 2)
+matrix = st.lists(st.lists(payoff, min_size=2, max_size=2), min_size=2, max_size=2)
+
+
+@settings(max_examples=40, deadline=None)
+@given(a=matrix, b=matrix)
+def test_selection_equals_the_nashpy_reference_rule(a: Matrix, b: Matrix) -> None:
+    """Second method: nashpy's support enumeration (pure profiles in its order, then the completely
+    mixed one) and the reference's rule, min |p - q|, first on ties. Small integers make ties common."""
+    import nashpy
+
+    with warnings.catch_warnings():  # nashpy warns about the degenerate games it still solves
+        warnings.simplefilter("ignore")
+        equilibria = list(nashpy.Game(np.array(a, dtype=float), np.array(b, dtype=float)).support_enumeration())
+    row, column = min(equilibria, key=lambda eq: abs(eq[0][0] - eq[1][0]))
+    assert selected(a, b) == pytest.approx((row[0], column[0]), abs=1e-12)
+
+
+# --- play_stage: the selected equilibrium's values and the near-(FAST, FAST) rounding rule ----------
+
+def stage(a: Matrix, b: Matrix, u_time: float) -> tuple[float, float, float, float]:
+    """``(p, q, V_Y, V_X)`` of one stage game whose successor values are A and B."""
+    entries = [np.array([float(e)]) for e in (*a[0], *a[1], *b[0], *b[1])]
+    return tuple(float(r[0]) for r in play_stage(*entries, u_time))  # type: ignore[return-value]
+
+
+def test_a_mixed_stage_is_worth_each_players_indifferent_payoff_minus_the_tick() -> None:
+    """Chicken above: at p = 1/2, q = 3/4 Y's SLOW pays 1 and X's SLOW pays 1 (worked there), so each
+    player's value is 1 - u_time."""
+    a, b, _ = GENERIC_GAMES["chicken"]
+    assert stage(a, b, u_time=0.5) == pytest.approx((0.5, 0.75, 0.5, 0.5), abs=1e-15)
+
+
+def test_a_pure_stage_takes_its_entry_exactly_beside_a_huge_crash_penalty() -> None:
+    """(FAST, FAST) beside crash entries of -1e300: the value is the (FAST, FAST) entry -0.5 minus
+    u_time 1, exactly -1.5 (a form expanded around another entry loses the -0.5 to rounding)."""
+    crash = -1e300
+    a = [[crash, -1.0], [-0.5, -0.5]]  # Y's gains (-1e300, -0.5): FAST dominant
+    b = [[crash, -0.5], [-1.0, -0.5]]  # X's gains (-1e300, -0.5): FAST dominant
+    assert stage(a, b, u_time=1.0) == (0.0, 0.0, -1.5, -1.5)
+
+
+def test_a_slow_fast_stage_takes_that_entry() -> None:
+    """(SLOW, FAST) only (``slow-fast-only``): Y gets A01 = 1, X gets B01 = 1, less u_time 0.25."""
+    a, b, _ = GENERIC_GAMES["slow-fast-only"]
+    assert stage(a, b, u_time=0.25) == (1.0, 0.0, 0.75, 0.75)
+
+
+# Near (FAST, FAST): both players lose 4 by SLOW against SLOW, so the documented bound on each gain
+# against FAST is 1e-9 * 4 = 4e-9 (NEAR_FAST_FAST = 1e-9, strict <). Y's gain against FAST is 0 and
+# X's is ``eps`` > 0: the exact rule finds (SLOW, FAST) (Y indifferent against FAST, X loses by SLOW
+# against SLOW), p = 1; within the bound the mixed formula is kept, clipped: p = eps / (eps + 4),
+# q = 0 / (0 + 4) = 0.
+BOUND = 1e-9 * 4  # exact: a product by a power of two
+
+
+def near_stage(y_fast: float, x_fast: float) -> tuple[float, float]:
+    """``(p, q)`` of a stage game with gains vs SLOW -4 for both and these gains vs FAST."""
+    p, q, _, _ = stage([[-4.0, y_fast], [0.0, 0.0]], [[-4.0, 0.0], [x_fast, 0.0]], u_time=1.0)
+    return p, q
+
+
+def test_a_gain_against_fast_at_the_bound_is_not_near_fast_fast() -> None:
+    """|gain| = 1e-9 * loss exactly: not near (strict), so the exact selection: (SLOW, FAST)."""
+    assert near_stage(0.0, BOUND) == (1.0, 0.0)
+    assert near_stage(BOUND, 0.0) == (1.0, 0.0)  # Y's gain at the bound, X's 0: (SLOW, FAST) too
+
+
+def test_a_gain_against_fast_just_inside_the_bound_keeps_the_mixed_limit() -> None:
+    """One ulp below the bound: near, so the clipped mixed formula: p = eps / (eps + 4) ~ 1e-9."""
+    eps = float(np.nextafter(BOUND, 0.0))
+    assert near_stage(0.0, eps) == pytest.approx((eps / (eps + 4.0), 0.0), rel=1e-12, abs=0)
+    assert near_stage(eps, 0.0) == pytest.approx((0.0, eps / (eps + 4.0)), rel=1e-12, abs=0)
+    # rounded to the wrong sign the formula is negative (-eps / (4 - eps)): clipped to 0
+    assert near_stage(0.0, -eps) == (0.0, 0.0)
+
+
+def test_near_fast_fast_needs_both_players_near() -> None:
+    """Y near (gain 0) but X's gain 0.1 far beyond 4e-9: the exact selection, (SLOW, FAST), not the
+    clipped formula (which would give p = 0.1 / 4.1); and the mirror."""
+    assert near_stage(0.0, 0.1) == (1.0, 0.0)
+    assert near_stage(0.1, 0.0) == (1.0, 0.0)
+
+
+def test_near_fast_fast_needs_a_loss_against_slow() -> None:
+    """With a gain (not a loss) of 4 by SLOW against SLOW the bound is negative: never near. Y's gains
+    (4, 0), X's (4, eps): (SLOW, SLOW) is an equilibrium and is kept."""
+    eps = 1e-12
+    p, q, _, _ = stage([[4.0, 0.0], [0.0, 0.0]], [[4.0, 0.0], [eps, 0.0]], u_time=1.0)
+    assert (p, q) == (1.0, 1.0)
