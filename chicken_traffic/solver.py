@@ -439,9 +439,10 @@ def solve(u_crash: float | tuple[float, float] = 100.0, size: int = 30, u_time: 
     """
     penalties = _penalty_pair(u_crash)
     u_time = checked_number("u_time", u_time, 0.0, VALUE_LIMIT)
+    size = _check_size(size)  # before the cache: a size of 3.5 would slice a cached table
     key = (*penalties, u_time)
     cached = _solved.get(key)
-    if cached is not None and cached.size >= size >= 3:
+    if cached is not None and cached.size >= size:
         _solved.move_to_end(key)
         return _at_size(cached, size)
     solution = solve_table(penalties, size, u_time)

@@ -203,3 +203,16 @@ def test_near_fast_fast_needs_a_loss_against_slow() -> None:
     eps = 1e-12
     p, q, _, _ = stage([[4.0, 0.0], [0.0, 0.0]], [[4.0, 0.0], [eps, 0.0]], u_time=1.0)
     assert (p, q) == (1.0, 1.0)
+
+
+# --- solve's cache does not bypass the size check -------------------------------------------------
+
+def test_a_fractional_size_is_refused_even_when_a_larger_table_is_cached() -> None:
+    """solve(size=3.5) must be the documented ChickenInputError naming the size whatever the cache
+    holds: with a 12-table of the same game cached it used to slice that table and raise TypeError
+    (test_solver.py's bad-parameter test failed or passed by whether hypothesis had evicted it)."""
+    from chicken_traffic import ChickenInputError, solve
+
+    solve(57.25, size=12)
+    with pytest.raises(ChickenInputError, match=r"^size must be an integer >= 3, got 3\.5$"):
+        solve(57.25, size=3.5)
