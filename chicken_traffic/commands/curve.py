@@ -34,6 +34,9 @@ def run(args: argparse.Namespace) -> int:
     low, high, unit = SETTING_RANGES["pedestrian_box"]
     box = checked_number("--pedestrian-box", args.pedestrian_box, low, high, low_inclusive=True, unit=unit)
     checked_number("--max-distance", args.max_distance, 2 * box, 1000 * box, low_inclusive=True, unit=f"m (2 to 1000 boxes of {box:g} m)")
+    if args.vehicle_u_crash is not None:  # named as the user wrote it: the solver would say u_crash[1] (player X)
+        low, high, unit = SETTING_RANGES["u_crash"]
+        checked_number("--vehicle-u-crash", args.vehicle_u_crash, low, high, unit=unit)
     curves = {u: model_curves(u, args.max_distance, args.pedestrian_box, args.vehicle_u_crash) for u in args.u_crash}
     args.out.mkdir(parents=True, exist_ok=True)
     table = args.out / "model_curves.csv"

@@ -71,8 +71,11 @@ def _write_outputs(report, out: Path) -> list[Path]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from chicken_traffic.settings import checked_integer
     from vehicle_io.replay import replay
 
+    if args.seed is not None:  # checked here: inside the replay a bad seed read as a bad recording
+        checked_integer("--seed", args.seed, 0, None)
     report = replay(args.recording, seed=args.seed, progress=not args.json)
     print(json.dumps(report.to_dict(), indent=2) if args.json else _summary(report))
     if args.out is not None:
