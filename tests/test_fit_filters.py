@@ -21,6 +21,7 @@ from chicken_traffic.fit import (
     FitResult,
     filter_observations,
     fit_report,
+    fitted_state,
     fit_u_crash,
     log_likelihoods,
     observations_from_columns,
@@ -152,6 +153,48 @@ def test_uninteresting_rows_and_rows_without_an_action_are_counted_and_dropped()
     assert counts == {"recorded": 5, "first_2m": 0, "final_box_repeats": 0, "not_interesting": 1, "no_prediction": 0,
                       "action_unknown": 1, "kept": 3}
     assert kept.time_s.tolist() == [0.0, 1.0, 1.5] and kept.slow.tolist() == [True, False, False]
+
+
+def test_box_zero_is_a_final_box_like_any_other():
+    """Boxes 3, 0, 0: the pedestrian ends at the conflict point, box 0 is the final box, its second row a
+    repeat (1); the first row at 0 is then a crash cell (no prediction, 1). Leaving box 0 out of the
+    final box would make box 3 final and count both 0s as crash cells."""
+    _, counts = kept_rows(rows("a", 1, boxes=[3, 0, 0]), NO_SKIP)
+    assert (counts["final_box_repeats"], counts["no_prediction"], counts["kept"]) == (1, 1, 1)
+
+
+def test_a_crossing_without_a_known_distance_or_without_rows_passes_the_distance_filters():
+    """Crossing a has no distance on any row: no start, nothing within 2 m of it, no final box; its rows
+    go later, as rows without a game. No rows at all: every count is 0."""
+    columns = joined(rows("a", 1, metres=["", ""]), rows("b", 1, metres=[5.0, 2.5]))
+    kept, counts = kept_rows(columns)
+    assert (counts["first_2m"], counts["final_box_repeats"], counts["not_interesting"]) == (1, 0, 2) and kept == [("b", 0.5)]
+    observations = observations_from_columns(columns)
+    none, counts = filter_observations(observations.take(np.zeros(len(observations), dtype=bool)))
+    assert len(none) == 0 and set(counts.values()) == {0}
+
+
+def test_the_game_state_is_the_smaller_box_count_at_least_two_and_a_recorded_one_as_is():
+    """--state game: min(vehicle, pedestrian boxes), raised to 2; box 0 counts as a box (a player at the
+    conflict point); an unknown count (-1) gives an unknown state (-1); a recorded game_boxes, 0
+    included, is taken as it is. The default state is the pedestrian's box count."""
+    columns = rows("a", 1, boxes=[1, 10, 0, 5, 6, 7])
+    columns["vehicle_boxes"] = [5, 0, 5, "", 6, 3]
+    columns["game_boxes"] = ["", "", "", "", 0, ""]
+    observations = observations_from_columns(columns)
+    assert fitted_state(observations, "game").tolist() == [2, 2, 2, -1, 0, 3]
+    assert fitted_state(observations).tolist() == fitted_state(observations, "pedestrian").tolist() == [1, 10, 0, 5, 6, 7]
+
+
+def test_the_filters_fit_the_state_the_setting_names():
+    """Pedestrian at 1 box, vehicle at 5: the pedestrian's state (1) is a crash cell, the game's (2) is
+    fitted; the pedestrian at 3 boxes, the vehicle at 1: state 3 against the game's 2."""
+    columns = joined(rows("a", 1, boxes=[1]), rows("b", 1, boxes=[3]))
+    columns["vehicle_boxes"] = [5, 1]
+    _, counts = kept_rows(columns, {**NO_SKIP, "state": "game"})
+    assert (counts["no_prediction"], counts["kept"]) == (0, 2)
+    _, counts = kept_rows(columns, NO_SKIP)
+    assert (counts["no_prediction"], counts["kept"]) == (1, 1)
 
 
 # --- no signal: the likelihood-ratio threshold and both interval ends open ---------------------------
