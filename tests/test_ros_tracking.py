@@ -8,6 +8,8 @@ invisible; these use 0.2 and 0.8, with the exponential smoothing worked by hand.
 
 from __future__ import annotations
 
+import math
+
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -163,15 +165,29 @@ def test_the_gate_is_inclusive():
     assert t.tracks["anonymous-1"].position == (3.0, 4.0)
 
 
-def test_an_anonymous_detection_continues_the_nearest_anonymous_track():
-    """Anonymous tracks at x = 0 and x = 1, gate 1 m: a detection at x = 0.7 continues the one at 1 (0.3 m away, not
-    0.7 m): velocity (-0.3, 0) m/s over 1 s; the other is untouched."""
+@pytest.mark.parametrize("axis", [0, 1])
+def test_an_anonymous_detection_continues_the_nearest_anonymous_track(axis):
+    """Anonymous tracks at 0 and 1 m along x (or y), gate 1 m: a detection at 0.7 m continues the one at 1 (0.3 m
+    away, not 0.7 m): velocity -0.3 m/s along that axis over 1 s; the other is untouched."""
+    def point(d: float) -> tuple[float, float]:
+        return (d, 0.0) if axis == 0 else (0.0, d)
+
     t = tracker(smoothing=1.0, gate=1.0)
-    t.update([("", 0.0, 0.0), ("", 1.0, 0.0)], 0, 0)
-    t.update([("", 0.7, 0.0)], SECOND, SECOND)
+    t.update([("", *point(0.0)), ("", *point(1.0))], 0, 0)
+    t.update([("", *point(0.7))], SECOND, SECOND)
     assert len(t.tracks) == 2
-    assert t.tracks["anonymous-2"].position == (0.7, 0.0) and t.tracks["anonymous-2"].velocity == pytest.approx((-0.3, 0.0))
-    assert t.tracks["anonymous-1"].position == (0.0, 0.0) and t.tracks["anonymous-1"].velocity is None
+    assert t.tracks["anonymous-2"].position == point(0.7) and t.tracks["anonymous-2"].velocity == pytest.approx(point(-0.3))
+    assert t.tracks["anonymous-1"].position == point(0.0) and t.tracks["anonymous-1"].velocity is None
+
+
+def test_an_infinite_gate_continues_any_anonymous_track_but_starts_one_when_there_is_none():
+    """gate = inf (any distance): two detections with no track yet are two new tracks (before the fix both went to
+    one track named "", the second pedestrian lost); a later detection 100 m away continues the nearer of them."""
+    t = tracker(smoothing=1.0, gate=math.inf)
+    t.update([("", 0.0, 0.0), ("", 5.0, 0.0)], 0, 0)
+    assert list(t.tracks) == ["anonymous-1", "anonymous-2"]
+    t.update([("", 105.0, 0.0)], SECOND, SECOND)
+    assert list(t.tracks) == ["anonymous-1", "anonymous-2"] and t.tracks["anonymous-2"].velocity == pytest.approx((100.0, 0.0))
 
 
 def test_one_message_never_puts_two_detections_on_one_track():

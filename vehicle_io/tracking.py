@@ -85,9 +85,10 @@ class PedestrianTracker:
             for key, t in self.tracks.items()
             if key.startswith(ANONYMOUS) and key not in claimed
         ]
-        distance, key = min(candidates, default=(math.inf, ""))
-        if distance <= self.gate:
-            return key
+        if candidates:  # none: a new track even under an infinite gate (inf <= inf would continue a track "")
+            distance, key = min(candidates)
+            if distance <= self.gate:
+                return key
         self._anonymous_count += 1
         return f"{ANONYMOUS}{self._anonymous_count}"
 
