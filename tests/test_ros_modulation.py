@@ -151,8 +151,9 @@ def test_is_finite_twist_checks_every_component(component, bad):
 
 # -- a general claim -----------------------------------------------------------------------------------------
 
-forward = st.floats(0.0, 10.0)
-components = st.floats(-10.0, 10.0)
+# magnitudes 0 or from 1e-3: squares of tinier ones lose digits as subnormals, which would blur the norm computed below
+forward = st.one_of(st.just(0.0), st.floats(1e-3, 10.0))
+components = st.one_of(forward, st.floats(-10.0, -1e-3))
 
 
 @given(x=forward, y=components, z=components, multiplier=st.one_of(st.just(0.0), st.floats(1e-6, 1.0)),
