@@ -1,6 +1,7 @@
 import os
 import signal
 
+import pytest
 from hypothesis import settings
 
 # CI runs the same examples every time; locally hypothesis explores afresh.
@@ -12,3 +13,20 @@ settings.load_profile("ci" if os.environ.get("CI") else "dev")
 # an ignored signal stays ignored in every child: the Ctrl-C tests' commands would never see theirs.
 if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+def pytest_configure(config) -> None:
+    # pytest-xdist registers it; without xdist (a plain serial `pytest`) the mark is inert and must not warn
+    config.addinivalue_line("markers", "xdist_group(name): run these tests on one pytest-xdist worker")
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    """Under `make test` (pytest-xdist, --dist loadgroup) the tests of a module that share a module-scoped fixture
+    (one SUMO run, one node process, ...) go to one worker, so that fixture runs once, not once per worker; every
+    other test is handed to whichever worker is free."""
+    for item in items:
+        definitions = getattr(item, "_fixtureinfo", None)
+        if definitions is None:
+            continue
+        if any(d.scope == "module" for defs in definitions.name2fixturedefs.values() for d in defs):
+            item.add_marker(pytest.mark.xdist_group(item.module.__name__))

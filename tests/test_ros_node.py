@@ -14,6 +14,7 @@ import signal
 import subprocess
 import sys
 import time
+import zlib
 from pathlib import Path
 
 import pytest
@@ -30,8 +31,12 @@ from vehicle_io.transport_cyclone import loopback_config  # noqa: E402
 FIRST_DOMAIN, LAST_DOMAIN = 150, 232
 """DDS domains the tests take, one each, apart from a real ROS graph's 0; 232 is the last whose ports fit
 Cyclone's default mapping (domain 233 asks for port 65660)."""
-# started apart per process (concurrent suites on one machine), wrapped within the range
-DOMAINS = (FIRST_DOMAIN + ((os.getpid() % 16) * 5 + i) % (LAST_DOMAIN - FIRST_DOMAIN + 1) for i in itertools.count())
+# started apart per suite (concurrent suites on one machine: the pid, or pytest-xdist's id of the run), and under
+# pytest-xdist each worker in its own share of the range (a suite takes about ten), wrapped within the range
+_SPAN = LAST_DOMAIN - FIRST_DOMAIN + 1
+_SUITE = zlib.crc32(os.environ["PYTEST_XDIST_TESTRUNUID"].encode()) if os.environ.get("PYTEST_XDIST_TESTRUNUID") else os.getpid()
+_WORKER, _WORKERS = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0")[2:]), int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+DOMAINS = (FIRST_DOMAIN + ((_SUITE % 16) * 5 + _WORKER * (_SPAN // _WORKERS) + i) % _SPAN for i in itertools.count())
 PERIOD = 0.1  # decisions every 0.1 s instead of 0.5 s: the same code, a faster test
 COMMAND = m.Twist(m.Vector3(0.2, 0.0, 0.0), m.Vector3(0.0, 0.0, 0.3))
 

@@ -180,6 +180,9 @@ def test_a_publisher_of_another_type_is_loud(tmp_path, monkeypatch):
             found["commands"] = found.get("commands", []) + peer.take("cmd_vel_out")
             return "status" in found
 
+        # the window starts once the node is up (its start-up, a second or more on a busy machine, is not in it);
+        # the detections writer is of the other type: DDS never matches it
+        assert peer.wait_connected(10.0, pedestrians=(), odometry=True), "the node's endpoints were not discovered"
         assert wait_until(both_named, 3.5, poll_s=0.05), found.get("first")
     finally:
         peer.close()
@@ -214,6 +217,7 @@ def test_a_wrong_writer_beside_the_right_one_is_named_until_it_leaves(tmp_path, 
     writer = DataWriter(stray, Topic(stray, "rt/yolo/detections_3d", m.Detection3DArray, qos=ROS_DEFAULT_QOS), qos=ROS_DEFAULT_QOS)
     scene = Scene(peer)
     try:
+        assert peer.wait_connected(10.0, pedestrians=YOLOV8, odometry=True), "the node's endpoints were not discovered"
         named = scene.until(lambda s: "/yolo/detections_3d" in s["topics"], 3.0)
         writer.__del__()
         stray.__del__()
