@@ -207,7 +207,7 @@ def test_fit_u_bounds_sets_the_search_range(capsys, tmp_path, three_second_file)
     bound of 3.2 s cuts it: the upper end is open, the status lower-bound, and the profile spans
     exactly 0.6 .. 3.2 s."""
     report, _, _ = fit(capsys, three_second_file, tmp_path / "a", "--skip-first-m", "0")
-    assert report["status"] == "fitted" and report["u_crash_ci95"][0] < 3.0 < report["u_crash_ci95"][1] < 3.2 * 1.3
+    assert report["status"] == "fitted" and report["u_crash_ci95"][0] < 3.0 < 3.2 < report["u_crash_ci95"][1]
     report, _, printed = fit(capsys, three_second_file, tmp_path / "b", "--skip-first-m", "0", "--u-bounds", "0.6", "3.2")
     assert report["search_bounds"] == [0.6, 3.2] and report["status"] == "lower-bound"
     assert report["u_crash_ci95"][0] < 3.0 and report["u_crash_ci95"][1] is None and report["ci95_open"] == [False, True]
