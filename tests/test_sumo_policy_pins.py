@@ -115,10 +115,11 @@ def test_always_yield_uses_the_scenarios_decel_and_decision_period() -> None:
 
 
 def test_ttc_margin_passes_at_the_desired_speed_and_otherwise_yields_as_always_yield() -> None:
-    """Pair 0: TTC = (50 - 3) / 13.89 = 3.38 s, TTV = 20 / 1.39 = 14.4 s > 3.38 + 4.5: passes first,
-    command 13.89 (the multiplier plays no part). Pair 1: the person 2 m away, TTV 1.44 s: yields,
-    distance 30 - zone 2: the 13.5 m/s of the always-yield example (desired 20)."""
-    pairs = {"vehicle_desired": [13.89, 20.0], "vehicle_distance": [50.0, 30.0], "zone_before": [2.0, 2.0],
+    """Pair 0: TTC = (20 - 3) / 13.89 = 1.22 s, TTV = 20 / 1.39 = 14.4 s > 1.22 + 4.5: passes first,
+    command 13.89 (the multiplier plays no part; yielding there would be 4.5 * (sqrt(0.25 + 34 / 4.5)
+    - 0.5) = 10.3 m/s). Pair 1: the person 2 m away, TTV 1.44 s: yields, distance 30 - zone 2: the
+    13.5 m/s of the always-yield example (desired 20)."""
+    pairs = {"vehicle_desired": [13.89, 20.0], "vehicle_distance": [20.0, 30.0], "zone_before": [2.0, 2.0],
              "vehicle_speed": [13.89, 13.89], "pedestrian_distance": [20.0, 2.0], "person_speed": [1.3, 1.3],
              "vehicle_stopped_s": [0.0, 0.0]}
     assert rule("ttc-margin", pairs, [0.0, 0.0]) == pytest.approx([13.89, 13.5])
