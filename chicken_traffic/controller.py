@@ -424,7 +424,9 @@ class ChickenController:
         """Play the most urgent interesting conflict among several pedestrians.
 
         ``pedestrians``: ``[(position, velocity), ...]``. Most urgent = earliest vehicle arrival
-        at its conflict point; ``pedestrian_index`` says which was chosen (None: no game).
+        at its conflict point; ``pedestrian_index`` says which was chosen (None: no game). Without a
+        game, ``reason`` is that of the most urgent conflict (not-interesting or beyond-horizon), else
+        the first pedestrian's (no-conflict or pedestrian-stationary).
         """
         if not isinstance(pedestrians, (Sequence, np.ndarray)) or isinstance(pedestrians, str):
             raise ChickenInputError(f"pedestrians must be a list of (position, velocity) pairs, got {shown(pedestrians)}")
@@ -435,9 +437,10 @@ class ChickenController:
         except (TypeError, ValueError):
             raise ChickenInputError("pedestrians must be a list of (position, velocity) pairs") from None
         evaluated, interesting = self._geometry(vehicle_xy, vehicle_path, positions, velocities)
-        if len(interesting) == 0:
-            reason = NOT_INTERESTING if np.isfinite(evaluated["vehicle_distance"]).any() else str(evaluated["reason"][0])
-            return Decision.no_game(reason)
+        if len(interesting) == 0:  # the reason of the most urgent conflict, else of the first pedestrian
+            measured = np.flatnonzero(np.isfinite(evaluated["vehicle_distance"]))
+            first = measured[np.argmin(evaluated["vehicle_time"][measured])] if len(measured) else 0
+            return Decision.no_game(str(evaluated["reason"][first]))
         chosen = interesting[np.argmin(evaluated["vehicle_time"][interesting])]
         decision = self._batch(evaluated, *self._draw(evaluated, np.array([chosen])))[chosen]
         return Decision(**{**decision.to_dict(), "pedestrian_index": int(chosen)})
