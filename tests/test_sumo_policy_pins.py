@@ -193,6 +193,15 @@ def test_just_above_the_braking_floor_the_braking_curve_holds() -> None:
     assert float(policies.yielding_speed(100.0, 1e6 + 1.0, 2e-6)) == pytest.approx(2.0)
 
 
+def test_huge_distances_and_decelerations_neither_overflow_nor_slow_the_vehicle() -> None:
+    """Room is capped (1e9 m) so 2 room / decel cannot overflow (a RuntimeWarning is an error in
+    this suite): 1e308 m away the vehicle keeps its 20 m/s. A finite but absurd 1e308 m/s^2 is
+    capped too (1e6): such brakes stop within millimetres, so 50 m away it keeps 20 m/s (uncapped,
+    sqrt(0.25 + 98 / 1e308) - 0.5 cancels to 0: it would stop)."""
+    assert float(policies.yielding_speed(20.0, 1e308, 4.5, 0.5)) == 20.0
+    assert float(policies.yielding_speed(20.0, 50.0, 1e308, 0.5)) == 20.0
+
+
 # -- real SUMO (libsumo): the slowest pair decides; a non-default slow_multiplier drives the car
 
 TWO_PEOPLE = """net = "crosswalk"
