@@ -145,7 +145,7 @@ class Solution:
             size = tables[0].shape[0]
             if tables[0].shape != (size, size, 2) or tables[1].shape != (size, size, 2) or size < 3:
                 raise ValueError(f"tables of shape {tables[0].shape} and {tables[1].shape}, not two of (size, size, 2)")
-        except (OSError, KeyError, ValueError) as exc:
+        except (OSError, KeyError, ValueError, IndexError) as exc:  # IndexError: a 0-d table has no shape[0]
             raise ChickenInputError(f"{path}: not a solution table saved by Solution.save ({exc})") from None
         return cls((u_crash[0], u_crash[1]), u_time, *(_band_of(table) for table in tables))
 
@@ -504,6 +504,6 @@ def solve_many(u_crash: object, size: int = 30, u_time: float = 1.0) -> list[Sol
 
 
 def _frozen(array: np.ndarray) -> np.ndarray:
-    copy = np.ascontiguousarray(array)
+    copy = array.copy()  # np.ascontiguousarray returned the (contiguous) view itself, keeping the stack alive
     copy.setflags(write=False)
     return copy

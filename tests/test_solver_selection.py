@@ -216,3 +216,152 @@ def test_a_fractional_size_is_refused_even_when_a_larger_table_is_cached() -> No
     solve(57.25, size=12)
     with pytest.raises(ChickenInputError, match=r"^size must be an integer >= 3, got 3\.5$"):
         solve(57.25, size=3.5)
+
+
+# --- the rest of solver.py's public surface: storage layout, cache, load, refusals -----------------
+
+from pathlib import Path  # noqa: E402
+
+from chicken_traffic import ChickenInputError, Solution, solve, solve_many, solve_table  # noqa: E402
+
+
+def hand_band(size: int) -> tuple[np.ndarray, np.ndarray]:
+    """A band whose every entry is distinct: cell (y, y - d) holds ``100 y + 10 (d + 1) + player``
+    (prob scaled by 1e-4 into (0, 1)), so a cell read from the wrong place shows."""
+    y, j, k = np.meshgrid(np.arange(size), np.arange(3), np.arange(2), indexing="ij")
+    code = 100.0 * y + 10.0 * j + k
+    return code * 1e-4, -code
+
+
+def test_at_reads_the_band_at_its_documented_layout() -> None:
+    """Solution's docstring: cell (y, y - d) is at ``[y, d + BAND]`` (BAND = 1), every other cell
+    (FAST, FAST) with own boxes ``(-u_time y / 2, -u_time x / 2)``; terminal cells (y or x < 2) off
+    the band have NaN probabilities. u_time 0.5: (7, 2) is worth (-1.75, -0.5)."""
+    prob, value = hand_band(9)
+    table = Solution((3.0, 3.0), 0.5, prob, value)
+    got_prob, got_value = table.at(np.array([5, 5, 5, 7, 2, 8]), np.array([6, 5, 4, 2, 7, 0]))
+    # (5, 6): d = -1 -> [5, 0]; (5, 5): [5, 1]; (5, 4): d = 1 -> [5, 2]
+    np.testing.assert_array_equal(got_value[:3], [[-500, -501], [-510, -511], [-520, -521]])
+    np.testing.assert_allclose(got_prob[:3], np.array([[500, 501], [510, 511], [520, 521]]) * 1e-4, rtol=1e-15)
+    np.testing.assert_array_equal(got_value[3:], [[-1.75, -0.5], [-0.5, -1.75], [-2.0, 0.0]])
+    np.testing.assert_array_equal(got_prob[3:5], [[0.0, 0.0], [0.0, 0.0]])
+    assert np.isnan(got_prob[5]).all()  # (8, 0): X has passed
+    # the full tables read the same layout
+    assert table.value[5, 4].tolist() == [-520.0, -521.0] and table.value[7, 2].tolist() == [-1.75, -0.5]
+    assert table.diagonal()[1][5].tolist() == [-510.0, -511.0]
+
+
+def test_a_loaded_table_keeps_the_band_layout_dtype_and_read_only_arrays(tmp_path: Path) -> None:
+    """The smallest table (size 3) saves and loads; the loaded band has the documented shape
+    (size, 2 BAND + 1, 2) of floats, and neither it nor the full tables can be written."""
+    solution = solve_table((3.0, 100.0), 3)
+    solution.save(tmp_path / "t.npz")
+    loaded = Solution.load(tmp_path / "t.npz")
+    assert loaded.size == 3 and loaded.band_prob.shape == (3, 3, 2) and loaded.band_value.shape == (3, 3, 2)
+    assert loaded.band_prob.dtype == np.float64 and loaded.band_value.dtype == np.float64
+    assert not loaded.band_prob.flags.writeable and not loaded.band_value.flags.writeable
+    np.testing.assert_array_equal(loaded.diagonal()[0], solution.diagonal()[0])  # NaN where terminal
+    np.testing.assert_array_equal(loaded.value, solution.value)
+
+
+@pytest.mark.parametrize("yield_shape, value_shape", [((5, 5, 2), (5, 4, 2)), ((5, 5, 3), (5, 5, 2)), ((2, 2, 2), (2, 2, 2))])
+def test_load_refuses_either_table_of_the_wrong_shape_naming_both(tmp_path: Path, yield_shape: tuple[int, ...],
+                                                                 value_shape: tuple[int, ...]) -> None:
+    """Either table alone of the wrong shape, or both of a size below 3, is refused; the message (what
+    the command line prints) names the file and both shapes."""
+    path = tmp_path / "bad.npz"
+    np.savez(path, u_crash=np.array([3.0, 3.0]), u_time=np.array(1.0), yield_prob=np.zeros(yield_shape), value=np.zeros(value_shape))
+    with pytest.raises(ChickenInputError) as raised:
+        Solution.load(path)
+    assert str(raised.value) == (f"{path}: not a solution table saved by Solution.save (tables of shape {yield_shape} and "
+                                 f"{value_shape}, not two of (size, size, 2))")
+
+
+@pytest.mark.parametrize("table", [np.float64(1.0), np.zeros(5)])
+def test_load_refuses_tables_with_too_few_dimensions(tmp_path: Path, table: np.ndarray) -> None:
+    """A 0-d or 1-d array is not a table: the documented ChickenInputError (a 0-d one raised IndexError)."""
+    path = tmp_path / "flat.npz"
+    np.savez(path, u_crash=np.array([3.0, 3.0]), u_time=np.array(1.0), yield_prob=table, value=table)
+    with pytest.raises(ChickenInputError, match=r"flat\.npz: not a solution table saved by Solution\.save"):
+        Solution.load(path)
+
+
+def test_the_defaults_are_the_documented_game() -> None:
+    """solve's documented defaults: penalty 100 for both, a 30 x 30 table, u_time 1 (docs: the pod's)."""
+    for table in (solve(), solve_table(), solve_many([100.0])[0]):
+        assert (table.u_crash, table.size, table.u_time) == ((100.0, 100.0), 30, 1.0)
+
+
+def test_the_cache_keeps_eight_games() -> None:
+    """_CACHE_ENTRIES = 8: after eight new games the first is still cached, so a smaller table of it is
+    a view of the cached one (no re-solve); a ninth evicts the oldest."""
+    games = [901.0 + k for k in range(9)]
+    tables = [solve(g, size=10) for g in games[:8]]
+    for g, table in zip(games[:8], tables):  # oldest first: a hit moves it to the end, evicting nothing
+        assert np.shares_memory(solve(g, size=6).band_value, table.band_value)
+    solve(games[8], size=10)  # evicts games[0], the least recently used
+    assert not np.shares_memory(solve(games[0], size=6).band_value, tables[0].band_value)
+
+
+def test_solve_many_enters_the_last_eight_new_games_into_the_cache_as_copies() -> None:
+    """Ten new games: the last eight are cached (solve of a smaller table then reads them), as read-only
+    copies that do not keep solve_many's whole stack alive."""
+    games = [1301.0 + k for k in range(10)]
+    stacked = solve_many(games, size=10)
+    for g, table in zip(games[2:], stacked[2:]):
+        cached = solve(g, size=10)
+        assert not np.shares_memory(cached.band_value, table.band_value) and not cached.band_value.flags.writeable
+        assert not np.shares_memory(cached.band_prob, table.band_prob) and not cached.band_prob.flags.writeable
+        np.testing.assert_array_equal(cached.band_value, table.band_value)
+        assert np.shares_memory(solve(g, size=7).band_value, cached.band_value)
+
+
+def test_solve_many_takes_a_cached_table_of_exactly_the_size() -> None:
+    """A cached table of the very size asked is returned as it is, not solved again."""
+    table = solve(1777.0, size=11)
+    assert solve_many([1777.0], size=11)[0] is table
+
+
+@pytest.mark.parametrize("u_crash", [[0.0], [[3.0, 0.0]]])
+def test_solve_many_refuses_a_zero_penalty_and_takes_the_limit(u_crash: list) -> None:
+    """Penalties are in (0, 1e300]: 0 is refused, 1e300 itself is solved."""
+    with pytest.raises(ChickenInputError, match=r"^u_crash\[0\] must be in \(0, 1e\+300\], got \[.*0\.0\]$"):
+        solve_many(u_crash, size=3)
+    assert solve_many([1e300], size=3)[0].u_crash == (1e300, 1e300)
+
+
+@pytest.mark.parametrize("u_crash", [["high"], "many", [object()]])
+def test_solve_many_refuses_what_is_not_numbers_showing_it(u_crash: object) -> None:
+    """Text or objects: the documented error with what was given, not a numpy TypeError."""
+    with pytest.raises(ChickenInputError) as raised:
+        solve_many(u_crash, size=3)
+    assert str(raised.value) == ("u_crash must be a sequence of penalties or of (Y, X) pairs, each a number in (0, 1e+300], "
+                                 f"got {u_crash!r}")
+
+
+@pytest.mark.parametrize("call", [solve, solve_table, lambda **kw: solve_many([3.0], **kw)])
+def test_u_time_is_refused_by_name_by_every_entry_point(call) -> None:  # type: ignore[no-untyped-def]
+    """solve, solve_table and solve_many: u_time outside (0, 1e300] is named in the message."""
+    with pytest.raises(ChickenInputError, match=r"^u_time must be a number in \(0, 1e\+300\], got 0\.0$"):
+        call(size=3, u_time=0.0)
+
+
+def memory_available() -> int:
+    """/proc/meminfo's MemAvailable in bytes: a second reading of what the solver's check reads."""
+    with open("/proc/meminfo") as handle:
+        return next(int(line.split()[1]) * 1024 for line in handle if line.startswith("MemAvailable:"))
+
+
+def test_the_largest_size_offered_fits_the_memory_available() -> None:
+    """Full tables: 16 bytes a state for one, so the largest size is sqrt(available / 16); solving one
+    game: 296 bytes a row (232 + 64), so available / 296. Memory moves between the two readings: 5%."""
+    size = 10**7
+    band = np.broadcast_to(np.zeros(1), (size, 3, 2))
+    with pytest.raises(ChickenInputError) as raised:
+        Solution((3.0, 3.0), 1.0, band, band).yield_prob
+    largest = int(str(raised.value).rsplit(" ", 1)[1])
+    assert largest == pytest.approx((memory_available() / 16) ** 0.5, rel=0.05)
+    with pytest.raises(ChickenInputError) as raised:
+        solve(3.0, size=10**12)
+    largest = int(str(raised.value).rsplit(" ", 1)[1])
+    assert largest == pytest.approx(memory_available() / 296, rel=0.05)
