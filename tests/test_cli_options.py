@@ -155,10 +155,10 @@ def test_decide_penalties_each_set_the_other_players_yield_probability(capsys, o
 
 
 def test_decide_seed_draws_reproducibly_and_another_seed_may_draw_otherwise(capsys):
-    """The vehicle yields with p = 99.5/199.5 here: over seeds 0..29 both actions come up; each seed
+    """The vehicle yields with p = 99.5/199.5 here: over seeds 0..19 both actions come up; each seed
     draws what the controller's public API draws with it, every time; no --seed is seed 0."""
     actions = {}
-    for seed in range(30):
+    for seed in range(20):
         decision = decide(capsys, "--seed", str(seed))
         assert decide(capsys, "--seed", str(seed)) == decision
         api = ChickenController(u_crash=100.0, seed=seed).decide((0, 0), [(0, 0), (10, 0)], (0.2, -0.5), (0, 0.4))

@@ -131,6 +131,14 @@ def test_skip_first_m_sets_the_distance_dropped():
     assert counts["first_2m"] == 2 and [t for _, t in kept] == [1.0, 1.5]
 
 
+def test_a_row_at_the_tolerances_edge_counts_as_skip_first_m_on_and_stays():
+    """The rule drops rows less than ``skip_first_m - 1e-9`` from the start. With 1.000000001 m that edge
+    is 1.0 exactly in floating point: 4.0 m, 1.0 m on from 5.0 m, stays; 4.2 m (0.8 m on) goes."""
+    assert 1.000000001 - 1e-9 == 1.0
+    kept, counts = kept_rows(rows("a", 1, metres=[5.0, 4.2, 4.0, 3.0]), {"skip_first_m": 1.000000001})
+    assert counts["first_2m"] == 2 and [t for _, t in kept] == [1.0, 1.5]
+
+
 # --- the later filters at their boundaries ----------------------------------------------------------
 
 
