@@ -86,9 +86,11 @@ def test_a_nan_multiplier_stops_exactly_as_multiplier_zero() -> None:
     nan.speed_multiplier, zero.speed_multiplier = math.nan, 0.0
     assert nan.speed_multiplier == 0.0
     for _ in range(45):
-        nan.act(), zero.act()
+        for vehicle in (nan, zero):
+            vehicle.act()
         assert nan.action["acceleration"] == zero.action["acceleration"]
-        nan.step(1 / 15), zero.step(1 / 15)
+        for vehicle in (nan, zero):
+            vehicle.step(1 / 15)
     assert nan.speed == zero.speed < 1.0
 
 
