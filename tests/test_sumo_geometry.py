@@ -44,25 +44,36 @@ def test_at_a_slant_both_stretch_as_the_trigonometry_says():
 
 def _brute_force_band(path: np.ndarray, crossing: np.ndarray, reach: float) -> tuple[float, float]:
     """The band by a second method: every body position 2 cm apart, every point of the crossing on a 2 cm
-    grid, the point-to-rectangle gap in the body's own axes (as ``metrics.separation`` measures it)."""
+    grid, the point-to-rectangle gap in the body's own axes (as ``metrics.separation`` measures it).
+
+    Only the positions whose body centre is within hypot(L / 2, H) + reach + W of a cross-section's centre are
+    measured against it: every point of the body is within hypot(L / 2, H) of its centre and every point of the
+    cross-section within W of its own, so no other position comes within ``reach`` (the same band, without the ~2,700
+    positions of the whole 55 m path at each of the 600 cross-sections). The first and the last swept
+    cross-section are found scanning in from either end."""
     stations = arc_lengths(path)
     fronts = np.arange(0.0, stations[-1], 0.02)
     front, _ = points_at(path, stations, fronts)
     back, _ = points_at(path, stations, fronts - L)
     axis = (front - back) / np.hypot(*(front - back).T)[:, None]
+    middle = front - axis * (L / 2)
     start, end = crossing
     along_crossing = (end - start) / np.hypot(*(end - start))
     across_crossing = np.array([-along_crossing[1], along_crossing[0]])
-    swept = []
-    for t in np.arange(0.0, np.hypot(*(end - start)), 0.02):
-        points = start + t * along_crossing + np.arange(-W, W + 1e-9, 0.02)[:, None] * across_crossing
-        offset = points[:, None] - front[None]
-        ahead = np.sum(offset * axis[None], axis=-1)
-        side = offset[..., 0] * axis[None, :, 1] - offset[..., 1] * axis[None, :, 0]
+
+    def swept(t: float) -> bool:
+        centre = start + t * along_crossing
+        near = np.hypot(*(middle - centre).T) <= math.hypot(L / 2, H) + reach + W + 1e-9
+        points = centre + np.arange(-W, W + 1e-9, 0.02)[:, None] * across_crossing
+        body, direction = front[near][None], axis[near][None]
+        offset = points[:, None] - body
+        ahead = np.sum(offset * direction, axis=-1)
+        side = offset[..., 0] * direction[..., 1] - offset[..., 1] * direction[..., 0]
         gap = np.hypot(np.maximum(ahead, 0) + np.maximum(-L - ahead, 0), np.maximum(np.abs(side) - H, 0))
-        if (gap <= reach).any():
-            swept.append(t)
-    return min(swept), max(swept)
+        return bool((gap <= reach).any())
+
+    sections = np.arange(0.0, np.hypot(*(end - start)), 0.02)
+    return next(t for t in sections if swept(t)), next(t for t in sections[::-1] if swept(t))
 
 
 def test_on_a_turn_the_band_is_where_the_turning_body_sweeps():
