@@ -2,6 +2,8 @@
 
 import csv
 import json
+import os
+import re
 import signal
 import subprocess
 import sys
@@ -75,23 +77,29 @@ def test_compare_prints_a_table_and_writes_plots(tmp_path, capsys):
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
 def test_ctrl_c_or_sigterm_keeps_what_was_collected(tmp_path, signum):
-    """SIGTERM (a cluster scheduler's) is Ctrl-C: SUMO is closed (its outputs whole XML), the summary says incomplete."""
-    process = subprocess.Popen([*CLI, "simulate", str(ROOT / "scenarios/crosswalk.toml"), "--duration", "80000",
-                                "--out", str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    decisions = tmp_path / "decisions.csv"
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and not (decisions.exists() and decisions.stat().st_size > 20_000):
-        time.sleep(0.2)
+    """SIGTERM (a cluster scheduler's) is Ctrl-C: SUMO is closed (its outputs whole XML), the summary says incomplete,
+    and the decision rows still held (they are written 20,000 at a time) are written."""
+    process = subprocess.Popen([*CLI, "simulate", str(ROOT / "scenarios/crosswalk.toml"), "--duration", "3600",
+                                "--out", str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    os.set_blocking(process.stderr.fileno(), False)
+    err, deadline = b"", time.monotonic() + 60
+    # the signal once the bar shows 300 of the 3600 simulated seconds: well into the run (tens of vehicles through,
+    # a few thousand decision rows held, none written yet) and seconds from its end however fast the machine
+    while time.monotonic() < deadline and not any(int(n) >= 300 for n in re.findall(rb"(\d+)/3600 ", err)):
+        err += process.stderr.read() or b""
+        time.sleep(0.05)
     process.send_signal(signum)
-    out, err = process.communicate(timeout=60)
+    os.set_blocking(process.stderr.fileno(), True)
+    out, rest = process.communicate(timeout=60)
+    out, err = out.decode(), (err + rest).decode()
     assert process.returncode == 130 and "Traceback" not in err
     assert "sim s" in err  # the progress bar
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["complete"] is False and 0 < summary["sim_seconds"] < 80000
+    assert summary["complete"] is False and 300 <= summary["sim_seconds"] < 3600
     assert "INCOMPLETE" in out
     trips = ET.parse(tmp_path / "tripinfo.xml").getroot()  # closed by SUMO: parses
     assert len(list(trips.iter("tripinfo"))) >= summary["vehicles_completed"] > 0
-    with open(decisions) as handle:
+    with open(tmp_path / "decisions.csv") as handle:
         assert len(list(csv.DictReader(handle))) > 100
     with open(tmp_path / "interactions.csv") as handle:
         assert len(list(csv.DictReader(handle))) == summary["interactions"] > 0
