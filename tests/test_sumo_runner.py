@@ -66,10 +66,12 @@ def trial(tmp_path, speed, start, delay, box, safety="none"):
 @pytest.fixture(scope="module")
 def pod_runs(tmp_path_factory):
     out = tmp_path_factory.mktemp("pod")
-    # 80 trials: pedestrians with the fitted 3 s rarely yield, and the SLOW steps need a sample
-    scenario = load_scenario(SCENARIOS / "openpodcar.toml").with_overrides(duration_s=4800.0, safety="none")
-    return {pedestrians: (simulate(scenario, "chicken", pedestrians, out / pedestrians, progress=False), out / pedestrians)
-            for pedestrians in ("assertive", "chicken")}
+    # chicken pedestrians: 80 trials, as they (with the fitted 3 s) rarely yield and their SLOW steps need a sample (at
+    # 40 trials 3, too few); the pod facing assertive ones takes 11 SLOW steps in the first 20 trials, each one checked
+    scenario = load_scenario(SCENARIOS / "openpodcar.toml").with_overrides(safety="none")
+    return {pedestrians: (simulate(scenario.with_overrides(duration_s=duration), "chicken", pedestrians, out / pedestrians, progress=False),
+                          out / pedestrians)
+            for pedestrians, duration in (("assertive", 1200.0), ("chicken", 4800.0))}
 
 
 def test_pod_keeps_its_speed_on_fast_and_halves_it_on_slow(pod_runs):
