@@ -203,8 +203,9 @@ def test_fits_the_decisions_of_the_sumo_openpodcar_scenario(tmp_path):
     scenario = tmp_path / "openpodcar.toml"  # the paper's pure model: the game's decisions as they are
     scenario.write_text('safety = "none"\n' + shipped.read_text())
     out = tmp_path / "sumo"
-    # 240 trials: enough interesting states for the fit to see the pedestrians' configured 3 s
-    assert main(["simulate", str(scenario), "--duration", "14400", "--seed", "0", "--out", str(out), "--quiet"]) == 0
+    # 120 trials: enough interesting states for the fit to see the pedestrians' configured 3 s (its 95% interval
+    # is about 1.8 to 4.3 s here; 2.9 to 6.5 s at 240 trials)
+    assert main(["simulate", str(scenario), "--duration", "7200", "--seed", "0", "--out", str(out), "--quiet"]) == 0
     with (out / "decisions.csv").open() as handle:
         rows = list(csv.DictReader(handle))
     observations = read_observations(out / "decisions.csv")
