@@ -29,8 +29,12 @@ run: $(VENV)/.installed-run
 	$(BIN)/chicken-traffic compare scenarios/crosswalk.toml --pedestrians assertive chicken \
 		--pedestrian-demand 50 200 800 --seeds 0 1 2 --out results/study
 
+# The suite on two pytest-xdist workers (the machines here have 2 cores; PYTEST_WORKERS=0 runs it serially, as a
+# plain `.venv/bin/python -m pytest` does). loadgroup: the tests sharing a module-scoped fixture (one SUMO run, one
+# node process) stay on one worker, which runs it once (tests/conftest.py groups them); the rest go to whichever is free.
+PYTEST_WORKERS ?= 2
 test: $(VENV)/.installed-test
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(PYTEST_WORKERS) --dist loadgroup
 
 # Mutation testing of the safety-critical modules ([tool.mutmut] in pyproject.toml; not in CI: about
 # N minutes), then the score per module; fails on a survivor not listed in tests/equivalent_mutants.toml.
