@@ -328,6 +328,12 @@ def test_own_penalties_at_several_states_and_a_grown_state_later() -> None:
     assert later.pedestrian_yield_prob[0] == pytest.approx(tables[3.0][12, 12, Y])
 
 
+def test_own_penalties_are_played_at_the_configs_u_time() -> None:
+    """u_time = 2 with an own penalty of 3 s at (2, 2): (3 - 1) / (6 - 1) = 0.4 (5/11 at u_time 1)."""
+    batch = ChickenController(seed=0, u_time=2.0, **POW2).decide_distances([0.5], [1.0], u_crash=3.0)
+    assert batch.vehicle_yield_prob[0] == pytest.approx(0.4)
+
+
 def test_own_penalties_at_a_single_state_of_two() -> None:
     """The smallest state asked for, (2, 2), on its own (a table of the minimum size 3)."""
     batch = ChickenController(seed=0, **POW2).decide_distances([0.25], [0.5], u_crash=[3.0])
