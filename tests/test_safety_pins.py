@@ -442,3 +442,103 @@ def test_slowest_per_agent_without_and_with_commitment() -> None:
     # without the commitment arrays (or with only one of them): the slowest of every pair
     assert slowest_per_agent(agents, speeds, committed) == {"a": 2.0, "b": 1.0, "c": 3.0}
     assert slowest_per_agent(agents, speeds, None, outside) == {"a": 2.0, "b": 1.0, "c": 3.0}
+
+
+# --- more boundaries, found by mutation testing ----------------------------------------------------
+
+def test_the_documented_default_car() -> None:
+    """Defaults: comfortable 4.5, maximum 9 m/s^2, 1 m margin, reaction = period, no acceleration
+    credit. So the keep-option bound at 6 m/s is 6 m and comfortable braking reaches 4 m (as above),
+    and a car standing 1 m into the zone never clears first (with 1 m/s^2 it would: 5 m in sqrt(10)
+    = 3.16 s, before a pedestrian 5 m away at 1.3 m/s, 3.85 s)."""
+    def default(command: float, d: float, v: float, near: float, far: float) -> tuple[str, float]:
+        decision = envelope(command, 20.0, d, 6.0, v, near, far, 0.0, 1.3, period=0.5)
+        return decision.state[0], float(decision.cap[0])
+
+    assert default(6.0, 6.0, 6.0, -1.0, 1.0) == (KEEP_OPTION, 6.0)
+    assert default(6.0, below(6.0), 6.0, -1.0, 1.0) == (BRAKE, 3.75)
+    assert default(6.0, below(4.0), 6.0, -1.0, 1.0) == (EMERGENCY, 1.5)
+    assert default(10.0, -1.0, 0.0, 5.0, 7.0) == (BRAKE, 0.0)
+    assert one(10.0, -1.0, 0.0, 5.0, 7.0, desired=10.0, accel=1.0) == (FREE, 10.0, False)
+
+
+def test_a_slow_desired_speed_or_command_is_kept() -> None:
+    """0.5 m/s is a speed like any other: the cap of a free pair is the command 0.5 (desired 0.5, or a
+    command of 0.5 below desired 20)."""
+    assert one(0.5, 20.0, 0.5, desired=0.5, **FAR_AWAY) == (FREE, 0.5, True)
+    assert one(0.5, 20.0, 0.5, **FAR_AWAY) == (FREE, 0.5, True)
+
+
+def test_an_unknown_speed_stops_even_over_a_short_period() -> None:
+    """Unknown speed, period 0.1 s: the cap is 0, not (some assumed speed) - 9 * 0.1."""
+    assert one(6.0, 20.0, math.nan, period=0.1, **FAR_AWAY) == (EMERGENCY, 0.0, False)
+
+
+def test_no_clearing_credit_from_an_unknown_or_negative_turn_speed() -> None:
+    """With the pedestrian 5000 s away any positive clearing speed would be first; a NaN, negative or
+    zero limit gives none: 20 m out at 6 m/s the option is kept instead (6 m needed)."""
+    for limit in (math.nan, -5.0, 0.0):
+        assert one(6.0, 20.0, 6.0, clear_speed=limit, **FAR_AWAY) == (KEEP_OPTION, 6.0, True)
+
+
+def test_acceleration_credit_from_one_metre_per_second_squared() -> None:
+    """1 m/s^2: 5 m from a standstill in sqrt(2 * 5 / 1) = 3.16 s, before a pedestrian 4.2 m away at
+    1.3 m/s (3.23 s): it goes."""
+    assert one(10.0, -1.0, 0.0, 4.2, 6.5, desired=10.0, accel=1.0) == (FREE, 10.0, False)
+
+
+def test_an_unseen_pedestrian_is_inside_the_band() -> None:
+    """NaN pedestrian: inside the band, entering now. A car 2 m out at 10 m/s would clear 8 m in 0.8 s
+    and cannot stop (5.6 m): with a person in the band it brakes at the maximum (not committed, not
+    clear first), 10 - 4.5; and the decision reports the pedestrian inside."""
+    decision = envelope(10.0, 20.0, 2.0, 6.0, 10.0, math.nan, math.nan, 0.0, 1.3, **CAR)
+    assert (decision.state[0], float(decision.cap[0]), bool(decision.pedestrian_inside[0])) == (EMERGENCY, 5.5, True)
+
+
+def test_an_unseen_pedestrian_earns_no_credit_for_walking_out() -> None:
+    """NaN pedestrian, car 30 m out at 10 m/s (3 s away) braking at most 2 m/s^2 (25 m) and
+    comfortably 1.5 (33 m): (c) needs 1 + 5 + 25 = 31 m > 30; it can stop, so the maximum brake,
+    10 - 2 * 0.5 = 9, with no credit for a pedestrian walking out of the band."""
+    assert one(10.0, 30.0, 10.0, math.nan, math.nan, comfort_decel_mps2=1.5, max_decel_mps2=2.0) == (EMERGENCY, 9.0, True)
+
+
+def test_a_pedestrian_close_to_the_band_may_enter_within_a_second() -> None:
+    """0.5 m from the band at 1 m/s: it may enter after 0.5 s, before a car 2 m out at 10 m/s clears
+    8 m (0.8 s); that car cannot stop (5.6 m needed) and the pedestrian is outside: committed. Both
+    assumptions."""
+    for assumption in ("walking", "worst-case"):
+        assert one(10.0, 2.0, 10.0, 0.5, 2.5, fast=1.0, assumption=assumption) == (COMMITTED, 10.0, False)
+
+
+def test_worst_case_a_pedestrian_in_the_band_enters_now() -> None:
+    """Worst case, inside: enter after 0 s, so the 0.8 s clearing is not first; the maximum brake."""
+    assert one(10.0, 2.0, 10.0, -1.0, 1.0, assumption="worst-case") == (EMERGENCY, 5.5, False)
+
+
+def test_worst_case_a_pedestrian_at_the_far_edge_is_past_not_inside() -> None:
+    """far 0: past the band, not in it. Worst case it may come back, but a car that cannot stop (1 m out
+    at 6 m/s) clears rather than brakes onto the crossing: committed, as for any pedestrian outside."""
+    assert one(6.0, 1.0, 6.0, -2.0, 0.0, assumption="worst-case") == (COMMITTED, 6.0, False)
+
+
+def test_arrival_counts_the_acceleration_to_the_command() -> None:
+    """10 m/s commanded 14, accelerating at most 2 m/s^2: within one reaction time it may be at 11 m/s
+    and then gain 2 m/s^2 toward 14: 12 m in t with 11 t + t**2 = 12, t = 1 s. A pedestrian leaving the
+    band after 1.05 s is not out first at the command; holding 10 m/s it arrives after 1.2 s, so the
+    present speed is kept (where (c) holds too: 1 + 5 + 100 / 18 = 11.6 m <= 12 m). Cruising at 11 m/s
+    the command would wrongly arrive after 1.09 s."""
+    assert one(14.0, 12.0, 10.0, -1.0, 1.05, walk=1.0, fast=2.0, max_accel_mps2=2.0) == (KEEP_OPTION, 10.0, True)
+
+
+def test_time_to_cover_below_one_metre_per_second() -> None:
+    """1 m at a steady 0.5 m/s: 2 s (a slow speed is a speed). From 3 m/s at 2 m/s^2 toward 10 m/s,
+    4 m: 3 t + t**2 = 4, t = 1 s."""
+    assert float(time_to_cover(1.0, 0.5, 0.5, 0.0)) == pytest.approx(2.0, abs=1e-12)
+    assert float(time_to_cover(4.0, 3.0, 10.0, 2.0)) == pytest.approx(1.0, abs=1e-12)
+
+
+def test_slowest_per_agent_takes_the_slowest_wherever_it_comes() -> None:
+    """The slowest first, then faster ones: still the slowest. No pairs at all: no speeds."""
+    assert slowest_per_agent(np.array(["a", "a", "a"]), np.array([1.0, 4.0, 2.0])) == {"a": 1.0}
+    empty = np.array([], dtype=bool)
+    assert slowest_per_agent(np.array([], dtype=object), np.array([]), empty, empty) == {}
