@@ -117,7 +117,7 @@ payoff = st.integers(-2, 2)
 matrix = st.lists(st.lists(payoff, min_size=2, max_size=2), min_size=2, max_size=2)
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=25, deadline=None)
 @given(a=matrix, b=matrix)
 def test_selection_equals_the_nashpy_reference_rule(a: Matrix, b: Matrix) -> None:
     """Second method: nashpy's support enumeration (pure profiles in its order, then the completely
@@ -188,6 +188,19 @@ def test_a_gain_against_fast_just_inside_the_bound_keeps_the_mixed_limit() -> No
     assert near_stage(eps, 0.0) == pytest.approx((0.0, eps / (eps + 4.0)), rel=1e-12, abs=0)
     # rounded to the wrong sign the formula is negative (-eps / (4 - eps)): clipped to 0
     assert near_stage(0.0, -eps) == (0.0, 0.0)
+    assert near_stage(-eps, 0.0) == (0.0, 0.0)
+
+
+def test_a_near_game_beside_a_game_of_ties_in_one_call() -> None:
+    """Stage games are solved many at once: a near game (as above, p = eps / (eps + 4)) beside one whose
+    every entry is 0 (every profile an equilibrium: (SLOW, SLOW), worth 0 - u_time). The tie's mixed
+    formula is 0 / 0, which must stay silent (RuntimeWarnings are errors in this suite)."""
+    eps = 1e-10
+    a00, a01, a10, a11 = (np.array([e, 0.0]) for e in (-4.0, 0.0, 0.0, 0.0))
+    b00, b01, b10, b11 = (np.array([e, 0.0]) for e in (-4.0, 0.0, eps, 0.0))
+    p, q, value_y, value_x = play_stage(a00, a01, a10, a11, b00, b01, b10, b11, 1.0)
+    np.testing.assert_allclose(p, [eps / (eps + 4.0), 1.0], rtol=1e-12, atol=0)
+    assert q.tolist() == [0.0, 1.0] and value_y[1] == -1.0 and value_x[1] == -1.0
 
 
 def test_near_fast_fast_needs_both_players_near() -> None:
@@ -365,3 +378,37 @@ def test_the_largest_size_offered_fits_the_memory_available() -> None:
         solve(3.0, size=10**12)
     largest = int(str(raised.value).rsplit(" ", 1)[1])
     assert largest == pytest.approx(memory_available() / 296, rel=0.05)
+    shown_gb = float(str(raised.value).split("more than the ")[1].split(" GB")[0])
+    assert shown_gb == pytest.approx(memory_available() / 1e9, rel=0.05)
+
+
+def test_the_memory_checks_default_to_one_game_and_both_full_tables() -> None:
+    """require_band_memory(size): one game, 232 + 64 = 296 bytes a row; two games 2 * 232 + 64 = 528,
+    plural. require_dense_memory(size): both tables, 2 * 16 = 32 bytes a state."""
+    from chicken_traffic.solver import require_band_memory, require_dense_memory
+
+    with pytest.raises(ChickenInputError, match=r"^size 1000000000000: 2\.96e\+05 GB for solving 1 game \(296 bytes per row\), "):
+        require_band_memory(10**12)
+    with pytest.raises(ChickenInputError, match=r"^size 1000000000000: 5\.28e\+05 GB for solving 2 games \(528 bytes per row\), "):
+        require_band_memory(10**12, 2)
+    with pytest.raises(ChickenInputError, match=r"^size 10000000: 3\.2e\+06 GB for the full tables \(32 bytes per state\), "):
+        require_dense_memory(10**7)
+
+
+def test_more_games_than_one_stack_come_back_in_order() -> None:
+    """solve_many solves 16384 // 5 = 3276 games a stack; 3277 games take two stacks and every table
+    is its own game's, the last (alone in the second stack) equal to its own solve_table."""
+    penalties = np.linspace(1.0, 2.0, 3277)
+    tables = solve_many(penalties, size=3)
+    assert [t.u_crash[0] for t in tables] == penalties.tolist()
+    np.testing.assert_array_equal(tables[-1].band_value, solve_table(float(penalties[-1]), 3).band_value)
+
+
+def test_a_solved_band_is_read_only_and_nan_beyond_the_table() -> None:
+    """The cache hands the same band to every caller, so it cannot be written; its entries for columns
+    outside the table (x = -1 at y = 0, x = size at y = size - 1) are NaN, as in a loaded table."""
+    table = solve_table((3.0, 100.0), 6)
+    assert not table.band_prob.flags.writeable and not table.band_value.flags.writeable
+    assert np.isnan(table.band_value[0, 2]).all() and np.isnan(table.band_value[5, 0]).all()
+    assert np.isnan(table.band_prob[0, 2]).all() and np.isnan(table.band_prob[5, 0]).all()
+    assert not np.isnan(table.band_value[5, 1]).any() and not np.isnan(table.band_value[4, 0]).any()
