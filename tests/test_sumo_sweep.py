@@ -172,9 +172,10 @@ def test_a_failing_run_is_retried_once_and_recorded_while_the_others_complete(tm
 
 
 def test_a_sweep_killed_midway_resumes_to_the_table_of_an_uninterrupted_one(tmp_path):
-    # four 300 s runs, two at a time: killed once one has finished, at least two are left for the resume
+    # six 300 s runs (~1.4 s each here), two at a time: killed once one has finished, the sweep is midway unless
+    # the signal comes two runs' time late
     spec = write_spec(tmp_path / "spec.toml", 'policies = ["sumo-default", "never-yield"]\npedestrian_policies = ["assertive"]\n'
-                      "pedestrian_demand = [400]\nseeds = [0, 1]\n[values]\nduration_s = [300]\n")
+                      "pedestrian_demand = [400]\nseeds = [0, 1, 2]\n[values]\nduration_s = [300]\n")
     killed, whole = tmp_path / "killed", tmp_path / "whole"
     process = subprocess.Popen([*CLI, "sweep", str(spec), "--out", str(killed), "--jobs", "2"],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -188,24 +189,25 @@ def test_a_sweep_killed_midway_resumes_to_the_table_of_an_uninterrupted_one(tmp_
     process.send_signal(signal.SIGINT)
     out, err = process.communicate(timeout=120)
     assert process.returncode == 130 and "Traceback" not in err and "INCOMPLETE" in out
-    assert "done 0, failed 0, left 4" in err  # the progress bar
+    assert "done 0, failed 0, left 6" in err  # the progress bar
     before = {p.parent.name: p.stat().st_mtime_ns for p in finished()}
-    assert 1 <= len(before) < 4, "the sweep was not interrupted midway"
+    assert 1 <= len(before) < 6, "the sweep was not interrupted midway"
     assert len(pq.read_table(killed / "results.parquet")) >= len(before)  # the tables of what had finished
 
     assert main(["sweep", str(spec), "--out", str(killed), "--quiet"]) == 0
     assert {name: (killed / "runs" / name / "summary.json").stat().st_mtime_ns for name in before} == before  # not redone
     resumed = pq.read_table(killed / "results.parquet").to_pylist()
-    assert sorted(r["attempts"] for r in resumed) == [0] * len(before) + [1] * (4 - len(before))
+    assert sorted(r["attempts"] for r in resumed) == [0] * len(before) + [1] * (6 - len(before))
     assert main(["sweep", str(spec), "--out", str(whole), "--quiet"]) == 0
-    assert results(killed) == results(whole) and len(results(whole)) == 4
+    assert results(killed) == results(whole) and len(results(whole)) == 6
     assert comparison(killed) == comparison(whole)
 
 
 def test_sigterm_stops_a_sweep_like_ctrl_c(tmp_path):
     spec = write_spec(tmp_path / "spec.toml", 'policies = ["chicken"]\npedestrian_policies = ["assertive"]\n'
-                      "pedestrian_demand = [800]\nseeds = [0, 1, 2, 3]\n[values]\nduration_s = [300]\n")
+                      "pedestrian_demand = [800]\nseeds = [0, 1, 2, 3]\n[values]\nduration_s = [600]\n")
     out = tmp_path / "out"
+    # 600 s runs (~2.8 s each): at 300 s a busy machine's late signal found the second run finished too
     process = subprocess.Popen([*CLI, "sweep", str(spec), "--out", str(out), "--jobs", "1", "--quiet"],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
