@@ -16,20 +16,20 @@ ENV = {**os.environ, "SDL_VIDEODRIVER": "dummy", "SDL_AUDIODRIVER": "dummy"}
 
 
 def test_rollout_writes_table_files_plot_and_gif(tmp_path):
-    result = subprocess.run([sys.executable, str(EXAMPLE), "--episodes", "3", "--out", str(tmp_path)], capture_output=True, text=True, timeout=300, env=ENV)
+    result = subprocess.run([sys.executable, str(EXAMPLE), "--episodes", "2", "--out", str(tmp_path)], capture_output=True, text=True, timeout=300, env=ENV)
     assert result.returncode == 0, result.stderr
     table = [line for line in result.stdout.splitlines() if line.startswith("| ")]
     policies = ["chicken", "always-yield", "never-yield"]
     assert [tuple(cell.strip() for cell in line.split("|")[1:3]) for line in table[1:]] == [
         (mode, policy) for mode in ("envelope", "none") for policy in policies]
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["complete"] and [s["episodes"] for s in summary["summary"]] == [3] * 6
+    assert summary["complete"] and [s["episodes"] for s in summary["summary"]] == [2] * 6  # 2, not the default
     assert summary["config"]["safety"] == ["envelope", "none"]
     assert all(0 <= s["crash_rate"] <= 1 and 0 <= s["through_rate"] <= 1 and s["mean_return"] < 0 for s in summary["summary"])
     for s in summary["summary"]:  # "none" never brakes for the envelope
         assert s["safety"] == "envelope" or s["ego_envelope_brakes"] == s["ego_emergency_stops"] == s["traffic_emergency_stops"] == 0
     lines = (tmp_path / "episodes.csv").read_text().splitlines()
-    assert len(lines) == 1 + 18 and lines[0].startswith("safety,policy,episode,seed,")
+    assert len(lines) == 1 + 12 and lines[0].startswith("safety,policy,episode,seed,")  # 2 modes x 3 policies x 2
     assert (tmp_path / "summary.png").stat().st_size > 0 and (tmp_path / "summary.svg").stat().st_size > 0
     gif = Image.open(tmp_path / "episode.gif")
     assert gif.n_frames > 5 and gif.size == (900, 260)
