@@ -1,8 +1,14 @@
 import os
 import signal
 
-import pytest
-from hypothesis import settings
+# One BLAS thread per test process, set before numpy loads (here and in every command a test starts): OpenBLAS's
+# threads spin while they wait, and on two cores, two pytest-xdist workers each spinning a second thread took the
+# population fits three times the CPU (test_population's spread test: 30 s of CPU against 10 s on one thread).
+for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_variable, "1")
+
+import pytest  # noqa: E402
+from hypothesis import settings  # noqa: E402
 
 # CI runs the same examples every time; locally hypothesis explores afresh.
 settings.register_profile("ci", derandomize=True, deadline=None, max_examples=150)
