@@ -317,16 +317,20 @@ def test_the_cache_keeps_eight_games() -> None:
 
 
 def test_solve_many_enters_the_last_eight_new_games_into_the_cache_as_copies() -> None:
-    """Ten new games: the last eight are cached (solve of a smaller table then reads them), as read-only
-    copies that do not keep solve_many's whole stack alive."""
-    games = [1301.0 + k for k in range(10)]
+    """Ten new games: the last eight enter the cache (eight entries), evicting a game solved before;
+    each is cached as a read-only copy that does not keep solve_many's whole stack alive. A cached
+    game is seen by a smaller solve being a view of the larger one (a miss would solve it afresh)."""
+    before = solve(1401.0, size=10)
+    games = [1411.0 + k for k in range(10)]
     stacked = solve_many(games, size=10)
-    for g, table in zip(games[2:], stacked[2:]):
-        cached = solve(g, size=10)
+    for g, table in zip(games[2:], stacked[2:]):  # oldest first: a hit moves it to the end, evicting nothing
+        small, cached = solve(g, size=7), solve(g, size=10)
+        assert np.shares_memory(small.band_value, cached.band_value)
         assert not np.shares_memory(cached.band_value, table.band_value) and not cached.band_value.flags.writeable
         assert not np.shares_memory(cached.band_prob, table.band_prob) and not cached.band_prob.flags.writeable
         np.testing.assert_array_equal(cached.band_value, table.band_value)
-        assert np.shares_memory(solve(g, size=7).band_value, cached.band_value)
+    assert not np.shares_memory(solve(1401.0, size=7).band_value, before.band_value)  # evicted
+    assert not np.shares_memory(solve(games[0], size=7).band_value, solve(games[0], size=10).band_value)  # not entered
 
 
 def test_solve_many_takes_a_cached_table_of_exactly_the_size() -> None:
