@@ -168,3 +168,19 @@ def test_behind_a_stuck_leader_no_clearing_first_even_nearly_through(crosswalk) 
     pairs = pairs_of(finder, -4.0 - BEFORE, 5.0, APPROACHING)
     assert decide(pairs, FAST, scenario)[0] == "free"
     assert decide(pairs, FAST, scenario, can_clear=np.array([False])) == ("committed", pytest.approx(FAST), False)
+
+
+@pytest.mark.parametrize("front_to_conflict, near", [(5.0, True), (8.0, False), (-15.0, True), (-16.5, False)])
+def test_near_the_crossing_the_body_is_the_chord_from_its_back_to_its_front(crosswalk, front_to_conflict: float,
+                                                                               near: bool) -> None:
+    """A car driving 0.3 m left of its lane's centre line (y = -1.3; its path, and so its back 4.5 m behind, on
+    y = -1.6): near the crossing (front less than 2.24 + 4.5 = 6.74 m before the conflict point, or less than
+    6.74 + 2 * 4.5 = 15.74 m past it) its body is the chord (4.5, 0.3): atan2(4.5, 0.3) = 86.19 deg clockwise from
+    north, sqrt(4.5**2 + 0.3**2) = 4.510 m long. Farther off, SUMO's heading (90 deg) and the car's length."""
+    scenario, finder = crosswalk
+    moved = car(front_to_conflict - BEFORE, 10.0)
+    moved[tc.VAR_POSITION] = (moved[tc.VAR_POSITION][0], -1.3)
+    pairs = finder.pairs({"car": moved}, {"p": APPROACHING}, {"car": Vehicle(("WC", "CE"), True)}, {"p": Person(("SC", "CN"))})
+    angle, chord = envelope.body_chord(pairs, scenario["vehicles"]["length_m"], finder.paths)
+    expected = (86.186, 4.510) if near else (90.0, 4.5)
+    assert (angle[0], chord[0]) == pytest.approx(expected, abs=1e-3)
