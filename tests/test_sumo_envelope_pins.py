@@ -184,3 +184,21 @@ def test_near_the_crossing_the_body_is_the_chord_from_its_back_to_its_front(cros
     angle, chord = envelope.body_chord(pairs, scenario["vehicles"]["length_m"], finder.paths)
     expected = (86.186, 4.510) if near else (90.0, 4.5)
     assert (angle[0], chord[0]) == pytest.approx(expected, abs=1e-3)
+
+
+@pytest.mark.parametrize("edge", ["before", "after"])
+def test_exactly_at_the_near_windows_edges_the_heading_still_serves(crosswalk, edge: str) -> None:
+    """The window of the test above is open: a front exactly zone_before + 4.5 m before the conflict point, or exactly
+    zone_after + 9 m past it (as the pair measures them), gets SUMO's heading and the length, not the chord."""
+    scenario, finder = crosswalk
+
+    def pairs_at(position: float) -> dict[str, np.ndarray]:
+        moved = {**car(0.0, 10.0), tc.VAR_LANEPOSITION: position, tc.VAR_POSITION: (position - 250.0, -1.3)}
+        return finder.pairs({"car": moved}, {"p": APPROACHING}, {"car": Vehicle(("WC", "CE"), True)}, {"p": Person(("SC", "CN"))})
+
+    measured = pairs_at(240.0)
+    limit = measured["zone_before"][0] + 4.5 if edge == "before" else -(measured["zone_after"][0] + 2 * 4.5)
+    pairs = pairs_at(CONFLICT - limit)
+    assert pairs["vehicle_distance"][0] == limit, "the front is exactly on the edge"
+    angle, chord = envelope.body_chord(pairs, scenario["vehicles"]["length_m"], finder.paths)
+    assert (angle[0], chord[0]) == pytest.approx((90.0, 4.5))
