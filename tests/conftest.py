@@ -1,5 +1,6 @@
 import os
 import signal
+from pathlib import Path
 
 # One BLAS thread per test process, set before numpy loads (here and in every command a test starts): OpenBLAS's
 # threads spin while they wait, and on two cores, two pytest-xdist workers each spinning a second thread took the
@@ -26,13 +27,35 @@ def pytest_configure(config) -> None:
     config.addinivalue_line("markers", "xdist_group(name): run these tests on one pytest-xdist worker")
 
 
+SHARED_RUNS = {"openpodcar_chicken_run": "openpodcar"}
+"""Session-scoped runs that tests of several modules read, and the xdist group that keeps those tests together."""
+
+
 def pytest_collection_modifyitems(config, items) -> None:
     """Under `make test` (pytest-xdist, --dist loadgroup) the tests of a module that share a module-scoped fixture
-    (one SUMO run, one node process, ...) go to one worker, so that fixture runs once, not once per worker; every
-    other test is handed to whichever worker is free."""
+    (one SUMO run, one node process, ...) go to one worker, so that fixture runs once, not once per worker, and so do
+    the tests of a shared session-scoped run; every other test is handed to whichever worker is free."""
     for item in items:
         definitions = getattr(item, "_fixtureinfo", None)
         if definitions is None:
             continue
-        if any(d.scope == "module" for defs in definitions.name2fixturedefs.values() for d in defs):
+        shared = [group for name, group in SHARED_RUNS.items() if name in item.fixturenames]
+        if shared:
+            item.add_marker(pytest.mark.xdist_group(shared[0]))
+        elif any(d.scope == "module" for defs in definitions.name2fixturedefs.values() for d in defs):
             item.add_marker(pytest.mark.xdist_group(item.module.__name__))
+
+
+@pytest.fixture(scope="session")
+def openpodcar_chicken_run(tmp_path_factory) -> Path:
+    """The paper's scenario as the pure game plays it (safety "none", the chicken pod against chicken pedestrians,
+    seed 0), 120 trials simulated once through ``chicken-traffic simulate``: its output directory. The fit of its
+    decisions (test_fit_readers) and the pedestrians' speeds (test_sumo_runner) read the same run."""
+    from chicken_traffic.cli import main
+
+    directory = tmp_path_factory.mktemp("openpodcar")
+    scenario = directory / "openpodcar.toml"  # the paper's pure model: the game's decisions as they are
+    scenario.write_text('safety = "none"\n' + (Path(__file__).resolve().parents[1] / "scenarios" / "openpodcar.toml").read_text())
+    out = directory / "sumo"
+    assert main(["simulate", str(scenario), "--duration", "7200", "--seed", "0", "--out", str(out), "--quiet"]) == 0
+    return out

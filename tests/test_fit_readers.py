@@ -195,17 +195,14 @@ def test_no_conflict_rows_and_missing_poses_do_not_split_or_mislead_a_crossing(t
     assert np.isnan(columns["pedestrian_x"][3]) and columns["pedestrian_x"][2] == 1.0
 
 
-def test_fits_the_decisions_of_the_sumo_openpodcar_scenario(tmp_path):
-    """The SUMO runner's real decisions.csv (libsumo, the paper's layout) goes through the fit."""
+def test_fits_the_decisions_of_the_sumo_openpodcar_scenario(openpodcar_chicken_run, tmp_path):
+    """The SUMO runner's real decisions.csv (libsumo, the paper's layout, ``chicken-traffic simulate``'s: see
+    conftest.py) goes through the fit."""
     from chicken_traffic.cli import main
 
-    shipped = Path(__file__).resolve().parents[1] / "scenarios" / "openpodcar.toml"
-    scenario = tmp_path / "openpodcar.toml"  # the paper's pure model: the game's decisions as they are
-    scenario.write_text('safety = "none"\n' + shipped.read_text())
-    out = tmp_path / "sumo"
     # 120 trials: enough interesting states for the fit to see the pedestrians' configured 3 s (its 95% interval
     # is about 1.8 to 4.3 s here; 2.9 to 6.5 s at 240 trials)
-    assert main(["simulate", str(scenario), "--duration", "7200", "--seed", "0", "--out", str(out), "--quiet"]) == 0
+    out = openpodcar_chicken_run
     with (out / "decisions.csv").open() as handle:
         rows = list(csv.DictReader(handle))
     observations = read_observations(out / "decisions.csv")

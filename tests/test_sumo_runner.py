@@ -64,14 +64,15 @@ def trial(tmp_path, speed, start, delay, box, safety="none"):
 
 
 @pytest.fixture(scope="module")
-def pod_runs(tmp_path_factory):
-    out = tmp_path_factory.mktemp("pod")
-    # chicken pedestrians: 80 trials, as they (with the fitted 3 s) rarely yield and their SLOW steps need a sample (at
-    # 40 trials 3, too few); the pod facing assertive ones takes 11 SLOW steps in the first 20 trials, each one checked
-    scenario = load_scenario(SCENARIOS / "openpodcar.toml").with_overrides(safety="none")
-    return {pedestrians: (simulate(scenario.with_overrides(duration_s=duration), "chicken", pedestrians, out / pedestrians, progress=False),
-                          out / pedestrians)
-            for pedestrians, duration in (("assertive", 1200.0), ("chicken", 4800.0))}
+def pod_runs(tmp_path_factory, openpodcar_chicken_run):
+    out = tmp_path_factory.mktemp("pod") / "assertive"
+    # chicken pedestrians: the 120 trials the fit reads too (conftest.py), as they (with the fitted 3 s) rarely yield
+    # and their SLOW steps need a sample (at 40 trials 3, too few); the pod facing assertive ones takes 11 SLOW steps
+    # in the first 20 trials, each one checked
+    scenario = load_scenario(SCENARIOS / "openpodcar.toml").with_overrides(duration_s=1200.0, safety="none")
+    chicken = json.loads((openpodcar_chicken_run / "summary.json").read_text())
+    return {"assertive": (simulate(scenario, "chicken", "assertive", out, progress=False), out),
+            "chicken": (chicken, openpodcar_chicken_run)}
 
 
 def test_pod_keeps_its_speed_on_fast_and_halves_it_on_slow(pod_runs):
