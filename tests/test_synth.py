@@ -183,7 +183,8 @@ def test_subjects_drawn_from_a_lognormal_each_play_their_own_penalty(tmp_path, c
     assert np.std(logs) == pytest.approx(0.7, abs=0.08)
     games = [r for r in rows if r["interesting"] == "true"]
     assert len(games) > 20
-    for row in games:
+    # each subject's largest game first: the solver's cache answers the smaller ones (0.4 s, not 5 s, for ~4,400 games)
+    for row in sorted(games, key=lambda r: (r["pedestrian_u_crash"], -int(r["game_boxes"]))):
         n, u = int(row["game_boxes"]), float(row["pedestrian_u_crash"])
         assert float(row["pedestrian_yield_prob"]) == pytest.approx(solve(u, n + 1).yield_prob[n, n, Y], rel=1e-4, abs=1e-6)
 
