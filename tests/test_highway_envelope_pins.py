@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 import chicken_traffic  # noqa: F401  registers the environment
-from chicken_traffic.highway.envelope import EnvelopeSettings, RoadEnvelope, half_extents, pair_geometry, settings_from_config
+from chicken_traffic.highway.envelope import EnvelopeSettings, PairRecord, RoadEnvelope, half_extents, pair_geometry, settings_from_config
 from chicken_traffic.highway.pedestrian import Pedestrian
 from chicken_traffic.highway.vehicles import ChickenIDMVehicle
 
@@ -139,3 +139,100 @@ def test_a_crashed_vehicle_gets_no_limit_and_does_not_stop_the_others(base) -> N
     wreck.crashed = True
     envelope.decide([wreck, a], [pedestrian(base, 0.0)], base.road.crosswalk)
     assert envelope.limits == {a: (pytest.approx(4.0), 6.0, False)}
+
+
+def test_a_non_committed_slow_vehicle_keeps_its_slow(base) -> None:
+    """Car B of the emergency test under SLOW (0.5): it keeps the option, is not committed, so its SLOW stays and its
+    cap is its modulated command, 5 m/s. Only a committed Chicken IDM vehicle has SLOW dropped."""
+    envelope = RoadEnvelope(settings_from_config(base.config))
+    b = vehicle(base, 174.5, 10.0, y=4.0, multiplier=0.5)
+    envelope.decide([b], [pedestrian(base, 0.0)], base.road.crosswalk)
+    assert envelope.limits == {b: (pytest.approx(5.0), 5.0, False)} and b.speed_multiplier == 0.5
+
+
+def test_deciding_ends_the_due_flag_and_nothing_to_pair_sets_no_limit(base) -> None:
+    """``decide`` runs on the period's first frame: afterwards it is no longer due. Without vehicles or without
+    pedestrians there is no pair: no limit, no record."""
+    envelope = RoadEnvelope(settings_from_config(base.config), due=True)
+    envelope.decide([vehicle(base, 185.5, 10.0)], [pedestrian(base, 0.0)], base.road.crosswalk)
+    assert envelope.due is False and len(envelope.limits) == 1
+    for vehicles, pedestrians in (([vehicle(base, 185.5, 10.0)], []), ([], [pedestrian(base, 0.0)])):
+        empty = RoadEnvelope(settings_from_config(base.config), due=True)
+        empty.decide(vehicles, pedestrians, base.road.crosswalk)
+        assert (empty.due, empty.limits, empty.records) == (False, {}, {})
+
+
+def test_an_acceleration_driven_ego_is_commanded_where_its_acceleration_takes_it_in_a_period() -> None:
+    """Under ContinuousAction the ego's command is its speed after one period (1 s) at its action's acceleration:
+    8 + 2 * 1 = 10 m/s. Far from the crosswalk (x = 100) with a pedestrian past the band, free: capped at that."""
+    env = gymnasium.make(ENV_ID, config={"vehicles_count": 0, "pedestrian_rate": 0.0, "action": {
+        "type": "ContinuousAction", "longitudinal": True, "lateral": False, "speed_range": [0, 12]}})
+    env.reset(seed=0)
+    base = env.unwrapped
+    ego = base.vehicle
+    ego.position, ego.heading, ego.speed = np.array([100.0, 0.0]), 0.0, 8.0
+    ego.action = {"acceleration": 2.0, "steering": 0.0}
+    envelope = RoadEnvelope(settings_from_config(base.config))
+    envelope.decide([ego], [pedestrian(base, 3.0)], base.road.crosswalk)
+    assert envelope.limits == {ego: (pytest.approx(10.0), 5.0, False)}
+
+
+def test_a_pairs_record_persists_across_decisions(base) -> None:
+    """An emergency stop (the emergency test's car) is remembered when the next decision no longer is one."""
+    envelope = RoadEnvelope(settings_from_config(base.config))
+    a, person = vehicle(base, 185.5, 10.0), pedestrian(base, 0.0)
+    envelope.decide([a], [person], base.road.crosswalk)
+    a.position, a.speed = np.array([100.0, 0.0]), 0.0  # standing far off: no emergency now
+    envelope.decide([a], [person], base.road.crosswalk)
+    (record,) = envelope.records.values()
+    assert record.emergency_stop is True and record.broke_assumption is False
+
+
+@pytest.mark.parametrize("x, y, touching", [
+    (102.8, 1.3, True),  # its square (x 2.4..3.2, y 0.9..1.7 from the car's centre) overlaps the car's front-left corner
+    (103.5, 0.0, True),  # 0.6 m ahead of the front: the car covers 10 / 15 = 0.67 m in the frame
+    (103.9, 0.0, False),  # 1.0 m ahead: not within the frame
+])
+def test_a_contact_is_touching_now_or_within_the_frame(base, x: float, y: float, touching: bool) -> None:
+    """A car at (100, 0) at 10 m/s, 5 x 2 m; a pedestrian of 0.8 m standing at (x, y); a far one at (100, 30) in the
+    same call (its distance must not hide the near one)."""
+    envelope = RoadEnvelope(settings_from_config(base.config))
+    car, near, far = vehicle(base, 100.0, 10.0), pedestrian(base, y, x=x), pedestrian(base, 30.0, x=100.0)
+    near.speed = far.speed = 0.0
+    envelope.decide([car], [near, far], base.road.crosswalk)
+    envelope.record_contacts([car], [near, far], 1 / 15)
+    assert (envelope.records[car, near].contact, envelope.records[car, far].contact) == (touching, False)
+
+
+def test_a_pair_already_in_contact_does_not_stop_the_others_from_being_checked(base) -> None:
+    """Two pedestrians touching the car's front-left corner, the first already in contact from an earlier frame:
+    the second's contact is still recorded."""
+    envelope = RoadEnvelope(settings_from_config(base.config))
+    car, first, second = vehicle(base, 100.0, 10.0), pedestrian(base, 1.3, x=102.8), pedestrian(base, -1.3, x=102.8)
+    first.speed = second.speed = 0.0
+    envelope.decide([car], [first, second], base.road.crosswalk)
+    envelope.record_contacts([car], [first], 1 / 15)
+    assert (envelope.records[car, first].contact, envelope.records[car, second].contact) == (True, False)
+    envelope.record_contacts([car], [first, second], 1 / 15)
+    assert envelope.records[car, second].contact is True
+
+
+def test_metrics_count_each_pair_once_by_role_and_fault(base) -> None:
+    """Ego: one contact it could have avoided. Traffic (two cars, four pairs): one contact caused by the pedestrian
+    (it broke the assumption when the car could no longer stop), two at fault, one pair without contact; emergency
+    stops and brakes on two pairs each (the last pair has none: a count is a sum, not the last pair's flag)."""
+    ego, car, other = base.vehicle, vehicle(base, 100.0, 10.0), vehicle(base, 90.0, 10.0)
+    p, q = pedestrian(base, 0.0), pedestrian(base, 4.0)
+    records = {
+        (ego, p): PairRecord(ego, 0.0, 1.4, contact=True),
+        (car, p): PairRecord(car, 0.0, 1.4, broke_assumption=True, vehicle_could_stop_then=False, contact=True,
+                             emergency_stop=True, envelope_brake=True),
+        (car, q): PairRecord(car, 0.0, 1.4, contact=True),
+        (other, q): PairRecord(other, 0.0, 1.4, emergency_stop=True, envelope_brake=True),
+        (other, p): PairRecord(other, 0.0, 1.4, contact=True),
+    }
+    counts = RoadEnvelope(settings_from_config(base.config), records=records).metrics(ego)
+    assert counts == {
+        "ego_collisions_vehicle_at_fault": 1, "ego_collisions_pedestrian_caused": 0, "ego_emergency_stops": 0, "ego_envelope_brakes": 0,
+        "traffic_collisions_vehicle_at_fault": 2, "traffic_collisions_pedestrian_caused": 1,
+        "traffic_emergency_stops": 2, "traffic_envelope_brakes": 2}
