@@ -29,6 +29,10 @@ def pytest_configure(config) -> None:
 
 SHARED_RUNS = {"openpodcar_chicken_run": "openpodcar"}
 """Session-scoped runs that tests of several modules read, and the xdist group that keeps those tests together."""
+SLOW_FIRST = ("test_sumo_sweep", "test_sumo_dask", "test_highway_rollout", "test_sumo_cli", "test_population",
+              "test_highway_envelope", "test_safety", "test_sumo_city", "test_sumo_baseline", "test_sumo_runner")
+"""Modules of many-second tests, handed out first under xdist, so that none of them is the last test of the run
+while the other worker idles (xdist hands out the shared groups, largest first, then the rest in collection order)."""
 
 
 def pytest_collection_modifyitems(config, items) -> None:
@@ -44,6 +48,8 @@ def pytest_collection_modifyitems(config, items) -> None:
             item.add_marker(pytest.mark.xdist_group(shared[0]))
         elif any(d.scope == "module" for defs in definitions.name2fixturedefs.values() for d in defs):
             item.add_marker(pytest.mark.xdist_group(item.module.__name__))
+    if os.environ.get("PYTEST_XDIST_WORKER"):  # every worker collects the same order; a serial run keeps the files' order
+        items.sort(key=lambda item: getattr(item, "module", None) is None or item.module.__name__ not in SLOW_FIRST)
 
 
 @pytest.fixture(scope="session")
