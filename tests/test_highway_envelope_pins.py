@@ -185,7 +185,54 @@ def test_a_pairs_record_persists_across_decisions(base) -> None:
     a.position, a.speed = np.array([100.0, 0.0]), 0.0  # standing far off: no emergency now
     envelope.decide([a], [person], base.road.crosswalk)
     (record,) = envelope.records.values()
-    assert record.emergency_stop is True and record.broke_assumption is False
+    assert (record.emergency_stop, record.envelope_brake, record.broke_assumption) == (True, False, False)
+
+
+def test_an_envelope_brake_is_remembered_and_is_not_an_emergency(base) -> None:
+    """At 10 m/s 15 m before the crosswalk (x = 179.5), a pedestrian on its centre line walking on (out of the band in
+    2.1 s, the car there in 1.5 s): no option (14 - 10 < 8.33) but a comfortable stop (10 <= 15): a brake. The next
+    decision, standing far off, is none; the brake stays counted."""
+    envelope = RoadEnvelope(settings_from_config(base.config))
+    car, person = vehicle(base, 179.5, 10.0), pedestrian(base, 0.0)
+    envelope.decide([car], [person], base.road.crosswalk)
+    assert envelope.limits == {car: (pytest.approx(5.0), 5.0, False)}  # 10 - 5 * 1
+    car.position, car.speed = np.array([100.0, 0.0]), 0.0
+    envelope.decide([car], [person], base.road.crosswalk)
+    (record,) = envelope.records.values()
+    assert (record.envelope_brake, record.emergency_stop) == (True, False)
+
+
+def judged(base, first: tuple[float, float], then: tuple[float, float], car_x: tuple[float, float] = (100.0, 100.0)) -> tuple[bool, bool]:
+    """The record of one pair after two decisions: the pedestrian at y = first[0] walking north at first[1] m/s,
+    then at then[0] at then[1]; the car at 10 m/s at car_x[0], then car_x[1]."""
+    envelope = RoadEnvelope(settings_from_config(base.config))
+    car, person = vehicle(base, car_x[0], 10.0), pedestrian(base, first[0])
+    person.speed = first[1]
+    envelope.decide([car], [person], base.road.crosswalk)
+    car.position = np.array([car_x[1], 0.0])
+    person.position, person.speed = np.array([200.0, then[0]]), then[1]
+    envelope.decide([car], [person], base.road.crosswalk)
+    (record,) = envelope.records.values()
+    return record.broke_assumption, record.vehicle_could_stop_then
+
+
+@pytest.mark.parametrize("first, then, broke", [
+    ((-5.0, 1.4), (-4.9, 1.4), False),  # walking on at FAST toward the band
+    ((-5.0, 1.4), (-4.9, 2.0), True),  # faster than FAST (1.4 + 0.05)
+    ((-0.5, 1.4), (-0.4, 0.3), True),  # slowing in the band below min(1.4, 0.7) - 0.05
+    ((-0.5, 1.4), (-0.4, 0.7), False),  # slowing to SLOW in the band is allowed
+    ((2.0, 1.4), (1.0, 1.4), True),  # back into the band (edge 1.4933) from past it
+])
+def test_what_breaks_the_assumption_on_the_crosswalk(base, first, then, broke: bool) -> None:
+    """The car 94.5 m out (x = 100) can stop throughout: a break is recorded with the car able to stop then."""
+    assert judged(base, first, then) == ((True, True) if broke else (False, False))
+
+
+def test_only_the_first_break_is_judged(base) -> None:
+    """First seen past the band while the car (x = 192.5, 2 m out at 10 m/s) can no longer stop: that sight breaks
+    the assumption, the car unable to stop. Coming back into the band later, with the car far off and able to stop,
+    does not change that judgement."""
+    assert judged(base, (2.0, 1.4), (1.0, 1.4), car_x=(192.5, 100.0)) == (True, False)
 
 
 @pytest.mark.parametrize("x, y, touching", [
