@@ -28,9 +28,10 @@ T0 = 1_700_000_000 * SECOND
 STRAIGHT = np.array([(0.0, 0.0), (20.0, 0.0)])
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def pod() -> PodEnvelope:
-    """The envelope the node builds from its default configuration."""
+    """The envelope the node builds from its default configuration (built afresh for each test, which is cheap, so that
+    every test exercises ``PodEnvelope.from_config``)."""
     config = default_config()
     config["controller"]["seed"] = 0
     envelope = ModulatorCore(config).envelope
