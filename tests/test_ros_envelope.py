@@ -359,7 +359,8 @@ def test_modulate_holds_the_cap(command, multiplier, cap):
     published = modulate(command, multiplier, cap)
     assert_not_faster(command, published)
     if command.linear.x >= 0:
-        assert forward_speed(published) <= (cap if cap >= 0 else 0.0) * (1 + 1e-12)
+        # relative rounding, plus 1e-300 m/s absolute: a subnormal cap (2.2e-311) keeps only a few digits
+        assert forward_speed(published) <= (cap if cap >= 0 else 0.0) * (1 + 1e-12) + 1e-300
         if not cap > 0:  # NaN, zero or negative: a stop
             assert published == m.Twist()
 
