@@ -14,7 +14,6 @@ import csv
 import dataclasses
 import math
 from collections import defaultdict
-from pathlib import Path
 from typing import Any
 
 import numpy as np
