@@ -13,6 +13,7 @@ from mcap_ros2.writer import Writer
 from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.experiment import collect_rows, simulate
 from chicken_traffic.fit import GAME_INFO_TOPIC, fit_observations, observations_from_columns, read_game_info_columns, read_observations
+from pod_recordings import record_pod_run
 
 GAME_INFO_MSG = Path(__file__).resolve().parents[1] / "vehicle_io" / "msg" / "GameInfo.msg"
 SUMO_COLUMNS = ["time_s", "interaction_id", "vehicle_id", "pedestrian_id", "vehicle_distance_m", "pedestrian_distance_m",
@@ -387,42 +388,9 @@ def test_a_recording_of_the_pods_inputs_replays_and_fits(tmp_path):
     """Issue 14: a run on the pod's stack (yolov8 detections, their velocities, rtabmap odometry) recorded as the node
     records it: replay feeds those inputs back identically, and fit reads its /chicken_game_info, whose pedestrian
     positions are the detections' bbox3d centres."""
-    from vehicle_io import messages as m
-    from vehicle_io.config import default_config
-    from vehicle_io.core import ModulatorCore
-    from vehicle_io.outputs import game_info, status
-    from vehicle_io.recording import McapRecorder
     from vehicle_io.replay import replay
 
-    config = default_config()
-    config["controller"]["seed"], config["safety"] = 3, "none"  # a collision course: the game's own decisions
-    core = ModulatorCore(config)
-    topics = config["topics"]
-    path = tmp_path / "pod.mcap"
-    recorder = McapRecorder(path, core.config)
-
-    def take(key: str, message, now: int) -> None:
-        core.inputs()[key][1](message, now)
-        recorder.write(topics[key], message, now)
-
-    start = 1_700_000_000 * 10**9
-    for step in range(30):  # 3 s at a decision every 0.1 s: pod along x at 0.2 m/s, pedestrian 42 along y at 0.4 m/s
-        now, t = start + step * 10**8, step * 0.1
-        h = m.Header(m.stamp(now), "map")
-        take("pose", m.PoseWithCovarianceStamped(h, m.PoseWithCovariance(m.Pose(m.Point(0.2 * t, 0.0, 0.0)))), now)
-        take("plan", m.Path(h, [m.PoseStamped(h, m.Pose(m.Point(0.1 * i, 0.0, 0.0))) for i in range(60)]), now)
-        person = m.Detection(class_name="person", id="42", bbox3d=m.YoloBoundingBox3D(m.Pose(m.Point(0.6, -1.2 + 0.4 * t, 0.9)), frame_id="map"),
-                             velocity=m.Twist(m.Vector3(0.0, 0.4, 0.0)))
-        camera = m.Header(m.stamp(now), "camera_color_optical_frame")
-        take("detections_speed", m.DetectionArray(camera, [person]), now)
-        take("detections", m.DetectionArray(camera, [person]), now)
-        take("odom", m.Odometry(m.Header(m.stamp(now), "odom"), "base_link", twist=m.TwistWithCovariance(m.Twist(m.Vector3(0.2, 0.0, 0.0)))), now)
-        record = core.decide(now)
-        if core.held is not None:
-            recorder.write(topics["cmd_vel_out"], core.held, now)
-        recorder.write(topics["game_info"], game_info(record, "map"), now)
-        recorder.write(topics["status"], status(record), now)
-    recorder.close(True)
+    path = record_pod_run(tmp_path / "pod.mcap")
 
     report = replay(path)
     assert report.decisions == 30 and report.identical == 30, report.mismatches
