@@ -36,8 +36,8 @@ PYTEST_WORKERS ?= 2
 test: $(VENV)/.installed-test
 	$(BIN)/python -m pytest -n $(PYTEST_WORKERS) --dist loadgroup
 
-# Mutation testing of the safety-critical modules ([tool.mutmut] in pyproject.toml; not in CI: about
-# N minutes), then the score per module; fails on a survivor not listed in tests/equivalent_mutants.toml.
+# Mutation testing of the safety-critical modules ([tool.mutmut] in pyproject.toml; not in CI: 19 min on
+# 2 cores), then the score per module; fails on a survivor not listed in tests/equivalent_mutants.toml.
 mutation: $(VENV)/.installed-mutation
 	$(BIN)/mutmut run --max-children 2
 	$(BIN)/python tests/mutation_score.py
