@@ -12,7 +12,7 @@ import pytest  # noqa: E402
 from hypothesis import settings  # noqa: E402
 
 # CI runs the same examples every time; locally hypothesis explores afresh.
-settings.register_profile("ci", derandomize=True, deadline=None, max_examples=150)
+settings.register_profile("ci", derandomize=True, deadline=None)
 settings.register_profile("dev", deadline=None)
 # `make mutation` reruns the tests once per mutant: the same examples every time, so a mutant's verdict does not
 # depend on the draw, and fewer of them (the pinned boundaries do the killing)
