@@ -36,7 +36,7 @@ PYTEST_WORKERS ?= 2
 test: $(VENV)/.installed-test
 	$(BIN)/python -m pytest -n $(PYTEST_WORKERS) --dist loadgroup
 
-# Mutation testing of the safety-critical modules ([tool.mutmut] in pyproject.toml; not in CI: 19 min on
+# Mutation testing of the safety-critical modules ([tool.mutmut] in pyproject.toml; not in CI: 16 min on
 # 2 cores), then the score per module; fails on a survivor not listed in tests/equivalent_mutants.toml.
 mutation: $(VENV)/.installed-mutation
 	$(BIN)/mutmut run --max-children 2
