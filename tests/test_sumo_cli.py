@@ -170,4 +170,4 @@ def test_a_net_with_a_nan_shape_is_one_line(tmp_path, capsys):
     scenario.write_text((ROOT / "scenarios/crosswalk.toml").read_text().replace('net = "crosswalk"', f'net = "{bad}"'))
     assert main(["simulate", str(scenario), "--duration", "10", "--out", str(tmp_path / "o"), "--quiet"]) == 2
     assert capsys.readouterr().err == (f"chicken-traffic simulate: error: net file {bad}: lane ':C_c0_0' has shape 'nan,nan nan,nan'; "
-                                       "allowed: two or more finite x,y points separated by spaces, not all at one place\n")
+                                       "allowed: two or more finite x,y points separated by spaces\n")

@@ -1,11 +1,13 @@
 """Every net of sumo_nets/ builds from its plain-XML sources and has the crossings it should."""
 
+import subprocess
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import pytest
 
 from chicken_traffic.errors import ChickenInputError
-from chicken_traffic.sumo import nets
+from chicken_traffic.sumo import backend, nets
 from chicken_traffic.sumo.conflicts import build_conflict_map
 
 
@@ -74,35 +76,93 @@ def test_broken_sources_and_files_give_one_clear_error(tmp_path):
         nets.resolve_net("atlantis")
 
 
-BAD_GEOMETRY = [
-    # (lane or edge, attribute, value, the error's end)
-    ("lane", "CE_0", "shape", "nan,nan 250.00,-1.60", "lane 'CE_0' has shape 'nan,nan 250.00,-1.60'; allowed: two or more finite x,y points separated by spaces"),
-    ("lane", ":C_c0_0", "shape", "1.50,-3.20 inf,3.20", "lane ':C_c0_0' has shape '1.50,-3.20 inf,3.20'; allowed: two or more"),
-    ("lane", ":C_c0_0", "shape", "1.50,-3.20", "lane ':C_c0_0' has shape '1.50,-3.20'; allowed: two or more finite x,y points"),
-    ("lane", ":C_c0_0", "shape", "1.50,0.00 1.50,0.00,0", "lane ':C_c0_0' has shape '1.50,0.00 1.50,0.00,0'; allowed: two or more "
-                                                          "finite x,y points separated by spaces, not all at one place"),
-    ("lane", "CE_0", "length", "-5.00", "lane 'CE_0' has length '-5.00'; allowed: a finite number of metres >= 0"),
-    ("lane", ":C_0_0", "length", "nan", "lane ':C_0_0' has length 'nan'; allowed: a finite number of metres >= 0"),
-    ("lane", ":C_c0_0", "width", "nan", "lane ':C_c0_0' has width 'nan'; allowed: a finite number of metres > 0"),
-    ("lane", ":C_c0_0", "width", "0", "lane ':C_c0_0' has width '0'; allowed: a finite number of metres > 0"),
-    ("lane", "CE_0", "speed", "-3", "lane 'CE_0' has speed '-3'; allowed: a finite number of m/s > 0"),
-    ("edge", "CE", "shape", "4.50,-1.60 x,0", "edge 'CE' has shape '4.50,-1.60 x,0'; allowed: two or more finite x,y points"),
-    ("junction", "E", "shape", "250.00,nan", "junction 'E' has shape '250.00,nan'; allowed: finite x,y points separated by spaces"),
+def edited(net: Path, tag: str, element_id: str, attribute: str, value: str | None, out: Path) -> Path:
+    """A copy of ``net`` with one attribute of one element set (None: removed), written to ``out``."""
+    tree = ET.parse(net)
+    (element,) = [e for e in tree.getroot().iter(tag) if e.get("id") == element_id]
+    if value is None:
+        del element.attrib[attribute]
+    else:
+        element.set(attribute, value)
+    tree.write(out)
+    return out
+
+
+def sumo_loads(nets_to_load: list[Path]) -> list[bool]:
+    """Whether the wheel's sumo loads each net, all started at once. Without schema validation (which
+    SUMO never applies to a net anyway) a start is 0.05 s, not 0.15 s."""
+    command = [backend.binary("sumo"), "--end", "0", "--no-step-log", "--xml-validation", "never", "-n"]
+    runs = [subprocess.Popen([*command, str(net)], env=backend.environment(),
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for net in nets_to_load]
+    return [run.wait() == 0 for run in runs]
+
+
+REFUSED = [
+    # (element, id, attribute, value (None: removed), the error's start after the file, the wheel's sumo refuses it too)
+    ("lane", "CE_0", "shape", "nan,nan 250.00,-1.60",
+     "lane 'CE_0' has shape 'nan,nan 250.00,-1.60'; allowed: two or more finite x,y points separated by spaces", False),
+    ("lane", ":C_c0_0", "shape", "1.50,-3.20 inf,3.20", "lane ':C_c0_0' has shape '1.50,-3.20 inf,3.20'; allowed: two or more", False),
+    ("lane", ":C_c0_0", "shape", "1.50,-3.20", "lane ':C_c0_0' has shape '1.50,-3.20'; allowed: two or more finite x,y points", True),
+    ("lane", "CE_0", "shape", "4.50,-1.60 x,0", "lane 'CE_0' has shape '4.50,-1.60 x,0'; allowed: two or more finite x,y points", True),
+    ("lane", "CE_0", "shape", "4.50,-1.60,0,1 250.00,-1.60", "lane 'CE_0' has shape '4.50,-1.60,0,1 250.00,-1.60'; allowed: two", True),
+    ("lane", "CE_0", "shape", None, "lane 'CE_0' has no shape; allowed: two or more finite x,y points separated by spaces", True),
+    ("lane", ":C_w0_0", "shape", "", "lane ':C_w0_0' has shape ''; allowed: one or more finite x,y points separated by spaces", True),
+    ("lane", "CE_0", "length", "-5.00", "lane 'CE_0' has length '-5.00'; allowed: a finite number of metres >= 0", False),
+    ("lane", ":C_0_0", "length", "nan", "lane ':C_0_0' has length 'nan'; allowed: a finite number of metres >= 0", True),
+    ("lane", "CE_0", "length", None, "lane 'CE_0' has no length; allowed: a finite number of metres >= 0", True),
+    ("lane", ":C_c0_0", "width", "nan", "lane ':C_c0_0' has width 'nan'; allowed: a finite number of metres >= 0", False),
+    ("lane", ":C_c0_0", "width", "-1", "lane ':C_c0_0' has width '-1'; allowed: a finite number of metres >= 0", False),
+    ("lane", "CE_0", "speed", "-3", "lane 'CE_0' has speed '-3'; allowed: a finite number of m/s >= 0", False),
+    ("lane", "CE_0", "speed", "inf", "lane 'CE_0' has speed 'inf'; allowed: a finite number of m/s >= 0", False),
+    ("edge", "CE", "shape", "4.50,-1.60 x,0", "edge 'CE' has shape '4.50,-1.60 x,0'; allowed: finite x,y points separated by spaces", False),
+    ("junction", "E", "shape", "250.00,nan", "junction 'E' has shape '250.00,nan'; allowed: finite x,y points separated by spaces", False),
+    ("junction", "C", "x", "nan", "junction 'C' has x 'nan'; allowed: a finite number of metres", False),
+]
+"""What the loader refuses: what SUMO refuses, and what has no geometry (NaN, infinite, negative,
+not a number), which SUMO loads. SUMO ignores an edge's shape; sumolib cannot read ``x`` in it."""
+
+ACCEPTED = [
+    # (element, id, attribute, value, conflicts on the two approaches): each loaded by the wheel's sumo;
+    # the first six were refused before
+    ("lane", ":C_0_0", "shape", "4.50,1.60 4.50,1.60", 1),  # an internal lane of zero length, as netconvert writes them; here
+    # at the east end of its 6 m, so no piece of the westbound path is over the zebra (SUMO's car jumps it too)
+    ("lane", ":C_c0_0", "shape", "1.50,0.00 1.50,0.00,0", 0),  # a crossing of zero length, which no path crosses
+    ("lane", ":C_w0_0", "shape", "0.00,4.70", 2),  # a walking area of one point
+    ("edge", "CE", "shape", "4.50,-1.60", 2),  # an edge's own shape, which SUMO ignores, of one point
+    ("lane", ":C_c0_0", "width", "0", 2),
+    ("lane", "CE_0", "speed", "0", 2),
+    ("lane", "CE_0", "shape", "4.50,-1.60 4.50,-1.60 250.00,-1.60", 2),  # a repeated point
+    ("lane", "CE_0", "shape", "4.50,-1.60,0 250.00,-1.60,1", 2),
+    ("lane", ":C_0_0", "length", "0", 2),
+    ("junction", "E", "shape", "", 2),
 ]
 
 
-@pytest.mark.parametrize("tag, element_id, attribute, value, message", BAD_GEOMETRY,
-                         ids=[f"{case[1]} {case[2]} {case[3]}" for case in BAD_GEOMETRY])
+def case_id(case: tuple) -> str:
+    return f"{case[1]} {case[2]} {case[3]}"
+
+
+@pytest.mark.parametrize("tag, element_id, attribute, value, message", [case[:5] for case in REFUSED], ids=map(case_id, REFUSED))
 def test_a_net_with_impossible_geometry_is_one_error_naming_the_file_the_id_and_what_is_allowed(tmp_path, built, tag, element_id,
                                                                                                   attribute, value, message):
-    tree = ET.parse(built["crosswalk"])
-    (element,) = [e for e in tree.getroot().iter(tag) if e.get("id") == element_id]
-    element.set(attribute, value)
-    bad = tmp_path / "bad.net.xml"
-    tree.write(bad)
+    bad = edited(built["crosswalk"], tag, element_id, attribute, value, tmp_path / "bad.net.xml")
     with pytest.raises(ChickenInputError) as error:
         build_conflict_map(bad)
     assert str(error.value).startswith(f"net file {bad}: {message}")
+
+
+@pytest.mark.parametrize("tag, element_id, attribute, value, found", ACCEPTED, ids=map(case_id, ACCEPTED))
+def test_what_sumo_loads_loads_with_its_conflicts(tmp_path, built, tag, element_id, attribute, value, found):
+    net = edited(built["crosswalk"], tag, element_id, attribute, value, tmp_path / "odd.net.xml")
+    assert sum(map(len, build_conflict_map(net).approach.values())) == found
+
+
+def test_the_wheel_s_sumo_loads_what_is_accepted_and_refuses_what_it_is_said_to(tmp_path, built):
+    """The two lists above, measured: SUMO loads every accepted net and refuses the refused ones it is
+    said to (the rest it loads: NaN and negative numbers run on in SUMO as wrong distances)."""
+    cases = [(case[:4], case[5]) for case in REFUSED] + [(case[:4], False) for case in ACCEPTED]
+    paths = [edited(built["crosswalk"], *edit, tmp_path / f"{i}.net.xml") for i, (edit, _) in enumerate(cases)]
+    assert sumo_loads(paths) == [not refuses for _, refuses in cases]
 
 
 def test_the_shipped_nets_have_sound_geometry(built):

@@ -126,40 +126,57 @@ def crossings(net_path: Path) -> dict[str, list[str]]:
     }
 
 
-def _finite_number(text: str) -> bool:
+def _given(name: str, value: str | None) -> str:
+    """How an error names an attribute's value: quoted (its first 60 characters), or its absence."""
+    return f"no {name}" if value is None else f"{name} {value[:60]!r}"
+
+
+def _finite_number(text: str | None) -> bool:
     try:
         return math.isfinite(float(text))
-    except ValueError:
+    except (TypeError, ValueError):
         return False
 
 
-LANE_NUMBERS = [("length", "metres", False, True), ("speed", "m/s", True, True), ("width", "metres", True, False)]
-"""A lane's numbers: (attribute, unit, must be > 0 (else >= 0), must be given)."""
+NUMBERS = {
+    "lane": [("length", "metres", True, True), ("speed", "m/s", True, True), ("width", "metres", False, True)],
+    "junction": [("x", "metres", True, False), ("y", "metres", True, False), ("z", "metres", False, False)],
+}
+"""The numbers of a lane and of a junction: (attribute, unit, must be given, must be >= 0)."""
+
+LEAST_POINTS = {"lane": 2, "walkingarea": 1, "edge": 0, "junction": 0}
+"""How many points a shape needs: SUMO refuses a lane of fewer than two (a walking area, a polygon,
+of none) and ignores an edge's or a junction's."""
 
 
 def check_geometry(root: ET.Element, net_path: Path) -> None:
-    """Every lane's numbers (:data:`LANE_NUMBERS`) are finite and in range; every ``shape`` (of a lane,
-    edge or junction) is finite ``x,y[,z]`` points, a lane's or an edge's at two places at least. NaN,
-    a negative length, a crossing of no width or a path of no length would otherwise run on as wrong
-    distances or fail deep inside the conflict geometry."""
-    for element in root.iter():
-        if element.tag not in ("lane", "edge", "junction"):
+    """Refuse what SUMO refuses and what has no geometry to measure along; load everything else.
+
+    The wheel's sumo (1.29, measured) refuses a lane without its length, speed or shape, a NaN length
+    or speed, a lane shape of fewer than two points (a walking area's: of none), a point that is not
+    two or three numbers, a junction without ``x`` or ``y``. It loads NaN or infinite coordinates and
+    negative lengths, speeds and widths, which would run on here as wrong distances: refused too. It
+    loads internal lanes of zero length (all their points at one place), which netconvert writes into
+    real nets, repeated points, and a zero width or speed: loaded."""
+    for edge in root.iter("edge"):
+        _check_element(edge, "edge", net_path)
+        for lane in edge.iter("lane"):
+            _check_element(lane, "walkingarea" if edge.get("function") == "walkingarea" else "lane", net_path)
+    for junction in root.iter("junction"):
+        _check_element(junction, "junction", net_path)
+
+
+def _check_element(element: ET.Element, kind: str, net_path: Path) -> None:
+    """One element's numbers (:data:`NUMBERS`) and shape (:data:`LEAST_POINTS`)."""
+    what = f"net file {net_path}: {element.tag} {element.get('id')!r}"
+    for name, unit, required, non_negative in NUMBERS.get(element.tag, ()):
+        value = element.get(name)
+        if value is None and not required:
             continue
-        what = f"net file {net_path}: {element.tag} {element.get('id')!r}"
-        for name, unit, positive, required in LANE_NUMBERS if element.tag == "lane" else ():
-            value = element.get(name)
-            if value is None and not required:
-                continue
-            if value is None or not _finite_number(value) or float(value) < 0 or (positive and float(value) == 0):
-                raise ChickenInputError(f"{what} has {name} {value!r}; allowed: a finite number of {unit} {'> 0' if positive else '>= 0'}")
-        shape = element.get("shape")
-        if element.tag != "lane" and not (shape or "").strip():  # optional for edges and junctions
-            continue
-        points = [point.split(",") for point in (shape or "").split()]
-        finite = all(len(p) in (2, 3) and all(_finite_number(v) for v in p) for p in points)
-        if element.tag == "junction" and not finite:
-            raise ChickenInputError(f"{what} has shape {shape[:60]!r}; allowed: finite x,y points separated by spaces")
-        places = {tuple(float(v) for v in p[:2]) for p in points} if finite else set()
-        if element.tag != "junction" and len(places) < 2:  # a path of no length has no direction to measure along
-            raise ChickenInputError(f"{what} has shape {(shape or '')[:60]!r}; allowed: two or more finite x,y points "
-                                    "separated by spaces, not all at one place")
+        if not _finite_number(value) or (non_negative and float(value) < 0):
+            raise ChickenInputError(f"{what} has {_given(name, value)}; allowed: a finite number of {unit}{' >= 0' if non_negative else ''}")
+    shape, least = element.get("shape"), LEAST_POINTS[kind]
+    points = [point.split(",") for point in (shape or "").split()]
+    if len(points) < least or not all(len(p) in (2, 3) and all(_finite_number(v) for v in p) for p in points):
+        count = {2: "two or more ", 1: "one or more ", 0: ""}[least]
+        raise ChickenInputError(f"{what} has {_given('shape', shape)}; allowed: {count}finite x,y points separated by spaces")
