@@ -1,5 +1,6 @@
-"""A sweep's figures (PNG + SVG): the Pareto view of delay against safety, every metric against
-pedestrian demand, and the Freezing Robot Problem (vehicle delay against demand) on its own.
+"""A sweep's figures (PNG + SVG): the Pareto view of the vehicles' delay against safety and against
+the people's delay, every metric against pedestrian demand, and the Freezing Robot Problem (vehicle
+delay against demand) on its own.
 
 Each vehicle policy has one colour (by its place in ``VEHICLE_POLICIES``) and marker; with
 [values] keys, each combination of their values is one line of that colour, lighter for earlier
@@ -24,12 +25,19 @@ from chicken_traffic.sumo.sweep import SweepSpec
 AGAINST_DEMAND = [
     ("vehicle_mean_delay_s", "vehicle delay (s)", True),
     ("pedestrian_mean_delay_s", "pedestrian delay (s)", True),
+    ("pedestrian_mean_waiting_s", "pedestrian waiting (s)", False),  # mostly near 0: a log axis magnifies hundredths
     ("near_misses_per_1000_interactions", "near misses\nper 1,000 interactions", False),
     ("collisions_per_1000_interactions", "collisions\nper 1,000 interactions", False),
 ]
 """The panels of ``comparison``: metric, axis label, logarithmic (delays span orders of magnitude)."""
-PARETO = ("vehicle_mean_delay_s", "collisions_per_1000_interactions")
-"""The Pareto view's x and y."""
+PARETO_X = "vehicle_mean_delay_s"
+PARETO = [
+    ("collisions_per_1000_interactions", "collisions per 1,000 interactions", False),
+    ("pedestrian_mean_delay_s", "mean pedestrian delay (s)", True),
+]
+"""The Pareto view's rows: y, axis label, logarithmic. Both have the vehicles' mean delay as x (log),
+so a policy is as far left in one as in the other: what it buys the cars' time with, safety (top)
+or the people's time (bottom), is read down a column."""
 MARKERS = "osD^vP*Xh<>"
 DASHES = ["-", "--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)), (0, (1, 3))]
 DEMAND_LABEL = "pedestrian demand (per hour per route)"
@@ -152,9 +160,8 @@ def _panels_against_demand(spec: SweepSpec, rows: list[dict[str, Any]], metrics:
             axes = grid[r][c]
             for line, points, interval in _drawn(lines, rows, pedestrian_policy, spec, [metric]):
                 _band(axes, line, points, metric, interval)
-            if log and any(r[metric] > 0 for r in rows):  # all zero (no delay at all) has no log scale
-                axes.set_yscale("log")
-                readable_log_axis(axes.yaxis)
+            if log:
+                _log_if_positive(axes, "y", [row[metric] for row in rows])
             _demand_axis(axes, list(spec.pedestrian_demand))
             axes.grid(alpha=0.3)  # major lines only: log minor lines crowd a small panel
             if c == 0:
@@ -177,33 +184,54 @@ def _error_bars(points: list[dict[str, Any]], metric: str) -> list[list[float]]:
     return [[max(value, 0.0) if math.isfinite(value) else 0.0 for value in side] for side in (below, above)]
 
 
-def _pareto(spec: SweepSpec, rows: list[dict[str, Any]]):
-    """Mean vehicle delay (x) against collisions per 1,000 interactions (y), a line per policy
-    through the demands (markers grow with demand), error bars of both 95% intervals."""
+def _log_if_positive(axes, which: str, values: list[float]) -> None:
+    """The ``which`` ("x" or "y") axis logarithmic, labelled in plain numbers, when every finite value is
+    positive: delays span orders of magnitude, but a log axis drops a 0 (no delay at all) without a trace."""
+    finite = [v for v in values if math.isfinite(v)]
+    if finite and min(finite) > 0:
+        getattr(axes, f"set_{which}scale")("log")
+        readable_log_axis(getattr(axes, f"{which}axis"))
+
+
+def _pareto_panel(axes, lines: list[Series], rows: list[dict[str, Any]], pedestrian_policy: str, spec: SweepSpec,
+                  metric: str) -> None:
+    """One panel of the Pareto view: ``metric`` (y) against the mean vehicle delay (x), a line per policy
+    through the demands, its markers growing with demand, error bars of both 95% intervals."""
+    demands = sorted(spec.pedestrian_demand)
+    size = lambda demand: 3 + 6 * demands.index(demand) / max(len(demands) - 1, 1)
+    for line, points, interval in _drawn(lines, rows, pedestrian_policy, spec, [PARETO_X, metric]):
+        x, y = ([p[m] for p in points] for m in (PARETO_X, metric))
+        bars = {"xerr": _error_bars(points, PARETO_X), "yerr": _error_bars(points, metric)} if interval else {}
+        axes.errorbar(x, y, **bars, color=line.color, ecolor=_lighter(line.color, 0.4), linestyle=line.dash, linewidth=1.2,
+                      elinewidth=0.8, capsize=2)
+        for p, xi, yi in zip(points, x, y):
+            axes.plot([xi], [yi], marker=line.marker, color=line.color, markersize=size(p["pedestrians_per_hour"]))
+    axes.grid(alpha=0.3)  # major lines only: log minor lines crowd a small panel
+
+
+def pareto_figure(spec: SweepSpec, rows: list[dict[str, Any]]):
+    """The Pareto view (:data:`PARETO`): a row per trade-off, a column per pedestrian policy; rows share
+    their y range, every panel the x range, so one policy sits at one x in a column."""
     plt = pyplot()
     lines = series(spec)
     columns = spec.pedestrian_policies
-    figure, grid = plt.subplots(1, len(columns), figsize=(4.4 * len(columns) + 2.4, 4.2), squeeze=False, sharex=True,
-                                sharey=True, layout="constrained")
-    demands = sorted(spec.pedestrian_demand)
-    size = lambda demand: 3 + 6 * demands.index(demand) / max(len(demands) - 1, 1)
-    for c, pedestrian_policy in enumerate(columns):
-        axes = grid[0][c]
-        for line, points, interval in _drawn(lines, rows, pedestrian_policy, spec, list(PARETO)):
-            x, y = ([p[m] for p in points] for m in PARETO)
-            bars = {"xerr": _error_bars(points, PARETO[0]), "yerr": _error_bars(points, PARETO[1])} if interval else {}
-            axes.errorbar(x, y, **bars, color=line.color, ecolor=_lighter(line.color, 0.4), linestyle=line.dash, linewidth=1.2,
-                          elinewidth=0.8, capsize=2)
-            for p, xi, yi in zip(points, x, y):
-                axes.plot([xi], [yi], marker=line.marker, color=line.color, markersize=size(p["pedestrians_per_hour"]))
-        axes.set_xscale("log")
-        readable_log_axis(axes.xaxis)
-        axes.grid(alpha=0.3)  # major lines only: log minor lines crowd a small panel
-        axes.set_title(f"pedestrians: {pedestrian_policy}")
-        axes.set_xlabel("mean vehicle delay (s)")
-    grid[0][0].set_ylabel("collisions per 1,000 interactions")
-    demand_text = " → ".join(_text(d) for d in demands)
-    figure.suptitle(f"{spec.scenario.name}: delay against safety\n"
+    figure, grid = plt.subplots(len(PARETO), len(columns), figsize=(4.4 * len(columns) + 2.4, 3.4 * len(PARETO) + 1.0),
+                                squeeze=False, sharex=True, sharey="row", layout="constrained")
+    for r, (metric, label, log) in enumerate(PARETO):
+        for c, pedestrian_policy in enumerate(columns):
+            axes = grid[r][c]
+            _pareto_panel(axes, lines, rows, pedestrian_policy, spec, metric)
+            _log_if_positive(axes, "x", [row[PARETO_X] for row in rows])
+            if log:
+                _log_if_positive(axes, "y", [row[metric] for row in rows])
+            if r == 0:
+                axes.set_title(f"pedestrians: {pedestrian_policy}")
+            if r == len(PARETO) - 1:
+                axes.set_xlabel("mean vehicle delay (s)")
+        grid[r][0].set_ylabel(label)
+    demand_text = " → ".join(_text(d) for d in sorted(spec.pedestrian_demand))
+    figure.suptitle(f"{spec.scenario.name}: the vehicles' delay against safety (top) and against the pedestrians' delay (bottom)\n"
+                    "a policy left and high in the bottom row speeds cars up by holding people up\n"
                     f"markers grow with pedestrian demand ({demand_text} per hour); bars: 95% intervals")
     outside_legend(figure, *_legend_handles(spec, lines), title="vehicles")
     return figure
@@ -212,7 +240,7 @@ def _pareto(spec: SweepSpec, rows: list[dict[str, Any]]):
 def plot_study(rows: list[dict[str, Any]], spec: SweepSpec, out_dir: Path) -> list[Path]:
     """``pareto``, ``comparison`` (every metric against demand) and ``vehicle_delay``, PNG and SVG each."""
     name = spec.scenario.name
-    written = save_figure(_pareto(spec, rows), out_dir / "pareto")
+    written = save_figure(pareto_figure(spec, rows), out_dir / "pareto")
     written += save_figure(_panels_against_demand(spec, rows, AGAINST_DEMAND,
                                                   f"{name}: vehicle policies against pedestrian demand (means over seeds, 95% intervals)"),
                            out_dir / "comparison")

@@ -25,11 +25,12 @@ from typing import Any
 
 from chicken_traffic.sumo.sweep import SweepResult, SweepSpec
 
-COUNTED = ["vehicle_mean_delay_s", "pedestrian_mean_delay_s", "interactions", "games_played", "near_misses", "collisions",
-           "collisions_sumo", "collisions_geometric", "collisions_vehicle_at_fault", "collisions_pedestrian_caused",
+COUNTED = ["vehicle_mean_delay_s", "pedestrian_mean_delay_s", "pedestrian_mean_waiting_s", "interactions", "games_played",
+           "near_misses", "collisions", "collisions_sumo", "collisions_geometric", "collisions_vehicle_at_fault", "collisions_pedestrian_caused",
            "emergency_stops", "envelope_brakes", "vehicles_completed", "pedestrians_completed", "vehicles_unfinished",
            "vehicles_undeparted", "pedestrians_unfinished", "wall_seconds"]
-"""Metrics of a run's summary the comparison averages (one a summary lacks counts as undefined)."""
+"""Metrics of a run's summary the comparison averages (one a summary lacks counts as undefined): the
+people's delay and waiting beside the cars' delay, so a policy that speeds cars by stopping people shows it."""
 RATES = ["collisions_per_1000_interactions", "near_misses_per_1000_interactions", "collisions_per_hour", "near_misses_per_hour"]
 """Metrics derived per run by :func:`exposure_rates`."""
 METRICS = COUNTED + RATES
@@ -146,6 +147,7 @@ def _estimate(fmt: str) -> Callable[[dict[str, Any], str], str]:
 SHOWN = [
     ("vehicle_mean_delay_s", "veh delay s", _estimate("{:.2f}")),
     ("pedestrian_mean_delay_s", "ped delay s", _estimate("{:.2f}")),
+    ("pedestrian_mean_waiting_s", "ped waiting s", _estimate("{:.2f}")),
     ("interactions", "interactions", _estimate("{:.1f}")),
     ("games_played", "games", _estimate("{:.1f}")),
     ("near_misses", "near misses", _estimate("{:.1f}")),
@@ -191,7 +193,8 @@ def write_report(spec: SweepSpec, result: SweepResult, rows: list[dict[str, Any]
     lines += [f"- {name}: {', '.join(f'{v:g}' if isinstance(v, float) else str(v) for v in values)}" for name, values in lists]
     lines += ["", "Means over seeds ± half the Student-t 95% interval (none with one seed). Delays count every agent "
               "due within the run with its delay so far, unfinished trips and cars still waiting to enter included; "
-              "rates per 1,000 interactions are undefined (left out) for runs without interactions.", ""]
+              "a person's waiting is the time it stood still (part of its delay); rates per 1,000 interactions are "
+              "undefined (left out) for runs without interactions.", ""]
     lines += [f"![{figure.stem}]({figure.name})" for figure in figures if figure.suffix == ".png"]
     lines += ["", markdown_table(rows, spec.group_columns), ""]
     if result.failed:
