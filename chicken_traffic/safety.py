@@ -40,6 +40,13 @@ The pedestrian assumption (``assumption``):
 - ``"worst-case"`` (RSS-like): any pedestrian may head for the band at its FAST speed at once, from
   wherever it is, and may stop inside it: only (a) and (c) count.
 
+Right of way (RSS: "right of way is given, not taken"): where the vehicle has it (a crossing of a
+priority junction, a walk signal at red) the caller says which pedestrians *yield*: off the crossing
+and showing no intent to step on. A yielding pedestrian is not assumed to walk in, under both
+assumptions, so it does not slow the vehicle. One that then steps on takes a right of way that is not
+theirs: the vehicle must stop if it still can (it is then an ordinary pedestrian of the assumption),
+and a contact it can no longer avoid is the pedestrian's doing.
+
 Under both, a pedestrian does not walk into a vehicle standing still (as in RSS, a car at a standstill
 is not blamed for a contact; in SUMO, people who ignore vehicles walk into cars held on a crossing by
 a queue or the junction's right of way, which real people walk round): ``walked_into_standing_vehicle``.
@@ -55,7 +62,10 @@ Invariants (property-tested):
   except in state ``committed``, where it holds the present speed so as not to slow onto the
   crossing; NaN inputs fail safe (they count as the worst case);
 - in a 1-D kinematic simulation in which the pedestrian respects the assumption, a vehicle that
-  follows the cap is never inside the conflict zone while the pedestrian is inside the band.
+  follows the cap is never inside the conflict zone while the pedestrian is inside the band;
+- a yielding pedestrian never lowers the cap below the command; one that stops yielding (steps on)
+  while the vehicle can still stop (``can_stop``, one reaction time of the old command included) is
+  never met in the zone either.
 """
 
 from __future__ import annotations
@@ -138,7 +148,8 @@ def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: An
              period: float, comfort_decel_mps2: float = 4.5, max_decel_mps2: float = 9.0,
              reaction_s: float | None = None, stop_margin_m: float = 1.0, standing_speed_mps: float = STANDING_SPEED_MPS,
              assumption: str = "walking", walk_on_fraction: float = WALK_ON_FRACTION, accel: Any = 0.0,
-             max_accel_mps2: float = math.inf, clear_speed: Any = math.inf, pedestrian_reach: Any = None) -> EnvelopeDecision:
+             max_accel_mps2: float = math.inf, clear_speed: Any = math.inf, pedestrian_reach: Any = None,
+             pedestrian_yields: Any = False) -> EnvelopeDecision:
     """Cap the game's ``command`` (m/s), itself at most ``desired`` (the speed the game modulates),
     for each pair (see the module docstring for the rule).
 
@@ -153,6 +164,9 @@ def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: An
     ``pedestrian_reach``: the pedestrian's distance to where the vehicle's body first reaches its path,
     where that lies before the band (a corner that a turning body cuts); it counts for clearing first
     only: the vehicle does not count on clearing before the pedestrian gets there (default: the band).
+    ``pedestrian_yields``: the vehicle has the right of way and the pedestrian, outside the band, shows
+    no intent to take it: it is not assumed to walk in (see the module docstring); a yielding one inside
+    the band, or unseen, counts as ever.
     """
     if assumption not in ASSUMPTIONS:
         raise ValueError(f"assumption must be one of {', '.join(ASSUMPTIONS)}, got {assumption!r}")
@@ -189,7 +203,8 @@ def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: An
     else:
         enter = np.where(inside, 0.0, np.where(past, -far, np.maximum(reach, 0.0)) / fast)
         leave = np.full(len(d), INFINITE_TIME)
-    enter = np.where(seen, enter, 0.0)
+    yields = np.broadcast_to(np.asarray(pedestrian_yields, dtype=bool), d.shape)
+    enter = np.where(seen & yields & ~inside, INFINITE_TIME, np.where(seen, enter, 0.0))
     room = d - stop_margin_m
 
     surge = min(max_accel_mps2, 1e6)  # how fast the speed can rise (finite, for the arithmetic)

@@ -220,3 +220,57 @@ def test_a_body_that_reaches_the_person_before_the_band_is_no_clearing_first(rea
     # 5 + 5.6 m). A reach beyond the band, or none (NaN), changes nothing: the band is the latest.
     decided = envelope(10.0, 10.0, 20.0, 10.0, 10.0, 5.2, 8.6, 1.3, 1.3, pedestrian_reach=reach, **CAR)
     assert decided.state.tolist() == [state]
+
+
+# --- right of way: a pedestrian who yields ---------------------------------------------------------
+def test_a_yielding_pedestrian_does_not_slow_the_vehicle_but_one_in_the_band_or_unseen_does():
+    # 10 m from the zone at 13.89 m/s with a person 0.3 m from the band: without right of way an emergency
+    # (13.89**2 / 18 = 10.7 m > 10 m is past stopping, so committed; at 12 m/s it can stop: 8 m < 10 m)
+    assert one(FAST_CAR, 10.0, 12.0, 0.3, 2.7)[0] == EMERGENCY
+    assert one(FAST_CAR, 10.0, 12.0, 0.3, 2.7, pedestrian_yields=True)[:2] == (FREE, FAST_CAR)
+    assert one(6.0, 10.0, 12.0, 0.3, 2.7, pedestrian_yields=True)[:2] == (FREE, 6.0)  # the command is kept, not raised
+    # inside the band (near <= 0 < far) or unseen, yielding counts for nothing
+    assert one(FAST_CAR, 10.0, 12.0, -0.5, 1.9, pedestrian_yields=True)[0] == EMERGENCY
+    assert one(FAST_CAR, 10.0, 12.0, math.nan, 2.7, pedestrian_yields=True)[0] == EMERGENCY
+
+
+@settings(max_examples=150)
+@given(data=st.data(), assumption=st.sampled_from(["walking", "worst-case"]), desired=st.floats(1.0, 20.0),
+       fast=st.floats(0.5, 2.5), decel=st.floats(2.0, 6.0), extra=st.floats(1.0, 2.0), start=st.floats(0.0, 80.0),
+       switch=st.integers(0, 60))
+def test_no_contact_with_a_person_who_takes_the_right_of_way_while_the_vehicle_can_stop(data, assumption, desired, fast, decel,
+                                                                                         extra, start, switch):
+    """The vehicle has the right of way: the person waits off the band (yields) until step ``switch``,
+    then walks as the assumption allows. Whenever the envelope said at that step that the vehicle could
+    still stop, the two are never in their zones at once (before it, the yielding person never slowed
+    the car: it drove its command)."""
+    max_decel = decel * extra
+    options = dict(period=PERIOD, comfort_decel_mps2=decel, max_decel_mps2=max_decel, stop_margin_m=1.0,
+                   assumption=assumption, max_accel_mps2=ACCEL)
+    d, v, y, walk = start, desired, -data.draw(st.floats(0.05, 3.0)), 0.0
+    could_stop = None
+    for step in range(80):
+        command = desired * data.draw(st.sampled_from([1.0, 0.5]))
+        yields = step < switch
+        decision = envelope(command, desired, d, ZONE + LENGTH, v, -y, BAND - y, walk, fast, pedestrian_yields=yields, **options)
+        cap = float(decision.cap[0])
+        if yields:
+            assert cap == command or d + ZONE + LENGTH <= 0  # a yielding person never slows it
+        elif could_stop is None:
+            could_stop = bool(decision.can_stop[0])
+        new_v = min(cap, v + ACCEL * PERIOD)
+        if yields:  # waits off the band, at the kerb or walking up to it
+            new_walk = data.draw(st.floats(0.0, min(fast, 0.9 * -y / PERIOD)))  # never reaching the band
+        elif assumption == "worst-case":
+            new_walk = data.draw(st.floats(-fast, fast))
+        elif y >= BAND:
+            new_walk = data.draw(st.floats(0.0, fast))
+        elif 0.0 < y < BAND and walk >= 0.1:
+            new_walk = data.draw(st.floats(min(walk, fast / 2), fast))
+        else:
+            new_walk = data.draw(st.floats(-fast, fast))
+        car = inside_during(-d, new_v, 0.0, ZONE + LENGTH)
+        person = inside_during(y, new_walk, 0.0, BAND)
+        if could_stop:
+            assert max(car[0], person[0]) >= min(car[1], person[1]), (step, d, v, y, walk, new_v, new_walk)
+        d, v, y, walk = d - new_v * PERIOD, new_v, y + new_walk * PERIOD, new_walk

@@ -26,6 +26,10 @@ from chicken_traffic.sumo.geometry import CrossingPath, arc_lengths, points_at
 from chicken_traffic.sumo.nets import crossings as read_crossings
 
 
+PEDESTRIAN_PRIORITY_STATES = frozenset("MGg")
+"""Link states that give the people entering a crossing the right of way: a zebra's major link ``M``
+and a walk signal's green (``G``, ``g``); every other (``m`` at a priority junction, red ``r``, yellow
+``y``, ``o`` a signal that is off) leaves it to the vehicles (SUMO's ``LinkState``)."""
 PATH_TIE_M = 1.0
 """Ways over a junction whose lengths differ by less than this (m) count as equally short: SUMO's
 router measures walking areas its own way, and on a real net two ways round a junction often differ
@@ -85,6 +89,10 @@ class ConflictMap:
     """(sidewalk edge, junction) -> the walking area where that edge's sidewalk meets the junction."""
     links: dict[str, list[tuple[str, str, float]]] = field(default_factory=dict)
     """walking area -> (crossing, walking area at its other end, cost in m) for every crossing from it."""
+    entries: dict[str, tuple[tuple[str, int, str], ...]] = field(default_factory=dict)
+    """crossing -> its links from the walking areas onto it, as (traffic light, link index, state in
+    the net): where SUMO keeps who has the right of way (``M``: pedestrians, ``m``: vehicles; a
+    signal's link, traffic light not empty, follows its phase)."""
     _between: dict[tuple[str, str], tuple[str, ...]] = field(default_factory=dict)
     _over: dict[tuple[str, str], tuple[str, ...]] = field(default_factory=dict)
 
@@ -98,6 +106,21 @@ class ConflictMap:
         if route_index > 0:
             found = found + self.exit.get((lane, route[route_index - 1]), [])
         return found
+
+    def signals(self) -> tuple[str, ...]:
+        """The traffic lights that control a crossing."""
+        return tuple(sorted({light for links in self.entries.values() for light, _, _ in links if light}))
+
+    def vehicle_priority(self, crossings: list[str], signal_states: dict[str, str]) -> np.ndarray:
+        """Whether vehicles have the right of way on each crossing now: none of its entry links gives
+        pedestrians priority (a zebra's ``M``, a walk signal's green ``G``/``g``). ``signal_states``:
+        each traffic light of :meth:`signals` and its ``getRedYellowGreenState`` now. A crossing with
+        no entry link (nobody is routed onto it) counts as pedestrians': the cautious reading."""
+        def walkers_first(light: str, index: int, state: str) -> bool:
+            return (signal_states[light][index] if light else state) in PEDESTRIAN_PRIORITY_STATES
+        found = {crossing: bool(self.entries.get(crossing)) and not any(walkers_first(*link) for link in self.entries[crossing])
+                 for crossing in set(crossings)}
+        return np.array([found[crossing] for crossing in crossings], dtype=bool)
 
     def crossings_between(self, edge: str, next_edge: str, toward: str | None = None) -> tuple[str, ...]:
         """The crossings a pedestrian may walk over from ``edge`` to ``next_edge`` of its route: over
@@ -234,7 +257,7 @@ def build_conflict_map(net_path: Path) -> ConflictMap:
     for crossing_id in crossing_edges:
         edge = net.getEdge(crossing_id)
         lane = edge.getLanes()[0]
-        shape = np.asarray(lane.getShape(), dtype=float)
+        shape = _distinct(np.asarray(lane.getShape(), dtype=float))
         by_node.setdefault(edge.getFromNode().getID(), []).append((crossing_id, shape, lane.getWidth() / 2))
         middle = (shape[0] + shape[-1]) / 2
         reach[crossing_id] = (float(middle[0]), float(middle[1]), float(np.max(np.hypot(*(shape - middle).T))))
@@ -274,6 +297,10 @@ def _add_walking_areas(table: ConflictMap, net) -> None:
                 table.walking_areas[edge.getID(), node] = area.getID()
     for crossing_id in table.crossing_ids:
         crossing = net.getEdge(crossing_id)
+        table.entries[crossing_id] = tuple(
+            (connection.getTLSID() or "", connection.getTLLinkIndex(), connection.getState())
+            for area in crossing.getIncoming() if area.getID() in lengths
+            for lane in area.getLanes() for connection in lane.getOutgoing() if connection.getTo() is crossing)
         areas = [e.getID() for e in [*crossing.getIncoming(), *crossing.getOutgoing()] if e.getID() in lengths]
         if len(areas) != 2:
             continue  # a crossing without a walking area at both ends: nobody is routed over it
@@ -287,11 +314,11 @@ def _add_path(table: ConflictMap, lane, connection, net, node_crossings) -> None
     """Enter the conflicts of one path (lane, internal lanes, next lane) into the three tables."""
     path = [lane, *_via_chain(connection, net), connection.getToLane()]
     starts = np.concatenate([[0.0], np.cumsum([p.getLength() for p in path[:-1]])])
-    polyline = _joined([np.asarray(piece.getShape(), dtype=float) for piece in path])
+    shapes = [_distinct(np.asarray(piece.getShape(), dtype=float)) for piece in path]
+    polyline = _joined(shapes)
     found: list[tuple[float, Conflict]] = []
     for crossing_id, shape, half_width in node_crossings:
-        for piece, start in zip(path, starts):
-            shape_points = np.asarray(piece.getShape(), dtype=float)
+        for piece, start, shape_points in zip(path, starts, shapes):
             offset = _intersection(shape_points, shape[0], shape[-1])
             if offset is not None:
                 s = float(start + offset)
@@ -316,6 +343,12 @@ def _add_path(table: ConflictMap, lane, connection, net, node_crossings) -> None
 
 def _joined(shapes: list[np.ndarray]) -> np.ndarray:
     """Consecutive lane shapes as one polyline, without the repeated point where one lane meets the next."""
-    points = np.concatenate(shapes)
+    return _distinct(np.concatenate(shapes))
+
+
+def _distinct(points: np.ndarray) -> np.ndarray:
+    """A shape ((N, 2)) without the points that repeat the one before: netconvert writes them, and
+    internal lanes with all their points at one place, into real nets; SUMO loads them. What is left
+    has a direction on every segment, and a shape at one place is one point, which no path crosses."""
     keep = np.concatenate([[True], np.hypot(*np.diff(points, axis=0).T) > 1e-9])
     return points[keep]

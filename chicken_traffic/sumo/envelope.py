@@ -52,7 +52,8 @@ def pair_envelope(pairs: Mapping[str, np.ndarray], command: np.ndarray, scenario
                     comfort_decel_mps2=vehicles["decel_mps2"], max_decel_mps2=vehicles["emergency_decel_mps2"],
                     reaction_s=reaction, stop_margin_m=settings["stop_margin_m"], assumption=settings["assumption"],
                     accel=accel, max_accel_mps2=vehicles["accel_mps2"],  # SUMO keeps to the vType's accel (speed mode bit 1)
-                    clear_speed=np.where(can_clear, pairs["conflict_speed"], 0.0), pedestrian_reach=pairs["reach_low"] - across)
+                    clear_speed=np.where(can_clear, pairs["conflict_speed"], 0.0), pedestrian_reach=pairs["reach_low"] - across,
+                    pedestrian_yields=pairs.get("pedestrian_yields", False))
 
 
 def reachable_speed(decided: EnvelopeDecision, speed: np.ndarray, scenario: Mapping[str, Any]) -> np.ndarray:

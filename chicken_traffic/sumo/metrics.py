@@ -24,7 +24,7 @@ DECISION_COLUMNS = [
     "vehicle_distance_m", "pedestrian_distance_m", "vehicle_boxes", "pedestrian_boxes", "game_boxes", "interesting",
     "reason", "vehicle_yield_prob", "pedestrian_yield_prob", "vehicle_action", "pedestrian_action",
     "vehicle_speed_mps", "vehicle_command_mps", "pedestrian_speed_mps", "pedestrian_command_mps", "envelope_state",
-    "vehicle_u_crash", "pedestrian_u_crash",
+    "vehicle_u_crash", "pedestrian_u_crash", "vehicle_priority",
 ]
 INTERACTION_COLUMNS = [
     "interaction_id", "vehicle_id", "pedestrian_id", "crossing_id", "start_time_s", "end_time_s", "vehicle_controlled",
@@ -37,8 +37,9 @@ INTERACTION_COLUMNS = [
 ]
 DECISION_BATCH_ROWS = 20_000
 """Decision rows kept before they are written (an interrupted run writes them too; a killed one loses them)."""
-AGENT_COLUMNS = ["agent_id", "kind", "state", "completed", "depart_s", "duration_s", "delay_s"]
-"""``state``: one of :data:`AGENT_STATES`; ``depart_s`` empty for a vehicle that never entered."""
+AGENT_COLUMNS = ["agent_id", "kind", "state", "completed", "depart_s", "duration_s", "delay_s", "waiting_s"]
+"""``state``: one of :data:`AGENT_STATES`; ``depart_s`` empty for a vehicle that never entered;
+``waiting_s`` a person's time stood still, empty for a vehicle."""
 
 
 def open_text(path: Path, mode: str = "r"):
@@ -100,11 +101,13 @@ _TABLE_COLUMNS = {
     "envelope_brake": (bool, False),  # the safety envelope braked this vehicle for this pedestrian at least once
     "emergency_stop": (bool, False),  # ... at its maximum deceleration: the game's crash cell reached without contact
     # the person did what the envelope assumes it does not (chicken_traffic.safety): moved faster than FAST
-    # toward the band, stopped in it, came back into it, walked into a vehicle standing still, or was
-    # inserted by SUMO (departed) where the vehicle could no longer stop for it
+    # toward the band, stopped in it, came back into it, stepped onto a crossing where the vehicle had the
+    # right of way, walked into a vehicle standing still, or was inserted by SUMO (departed) where the
+    # vehicle could no longer stop for it
     "pedestrian_broke_assumption": (bool, False),
     "vehicle_could_stop_then": (bool, False),  # when it first did, the vehicle could still stop before the zone
     "last_across": (float, math.nan), "last_walk": (float, math.nan),
+    "last_yields": (bool, False),  # at the last step the person waited for a vehicle that had the right of way
     "vehicle_u_crash": (float, math.nan), "pedestrian_u_crash": (float, math.nan),  # the agents' own penalties (s)
     "last_met_s": (float, math.nan),  # the last decision step the pair was met at (Recorder.close_unseen)
 }
@@ -159,7 +162,7 @@ class Recorder:
         self._keys: list[tuple[str, str, str] | None] = []
         """Each row's key while its interaction is open."""
         self.finished = {"interactions": 0, "games_played": 0, "near_misses": 0, "collisions": 0,
-                         "collisions_sumo": 0, "collisions_geometric": 0, "collisions_vehicle_at_fault": 0,
+                         "collisions_sumo": 0, "collisions_geometric": 0, "collisions_vehicle_at_fault": 0, "collisions_vehicle_at_fault_unconfirmed": 0,
                          "collisions_pedestrian_caused": 0, "emergency_stops": 0, "envelope_brakes": 0}
         self.games_played = 0
         self._next_id = 0
@@ -239,7 +242,9 @@ class Recorder:
         rows = np.array([self.open.pop(key) for key in keys])
         c = {name: column[rows] for name, column in self.columns.items()}
         collision = c["collision_sumo"] | c["collision_geometric"]
-        at_fault = vehicle_at_fault(collision, c["pedestrian_broke_assumption"], c["vehicle_could_stop_then"])
+        # the judge blames the vehicle; a contact counts at its fault only where SUMO's collision output has it
+        blamed = vehicle_at_fault(collision, c["pedestrian_broke_assumption"], c["vehicle_could_stop_then"])
+        at_fault = blamed & c["collision_sumo"]
         seen = c["vehicle_action"] != 0  # a decision was recorded: its first one's numbers are shown
         shown = lambda values: np.where(seen, values, "").tolist()
         texts = lambda values: ["" if value != value else f"{value:.4f}" for value in values.tolist()]  # NaN: empty
@@ -272,7 +277,8 @@ class Recorder:
         counts["collisions_sumo"] += total(c["collision_sumo"])
         counts["collisions_geometric"] += total(c["collision_geometric"])
         counts["collisions_vehicle_at_fault"] += total(at_fault)
-        counts["collisions_pedestrian_caused"] += total(collision) - total(at_fault)
+        counts["collisions_vehicle_at_fault_unconfirmed"] += total(blamed & ~c["collision_sumo"])
+        counts["collisions_pedestrian_caused"] += total(c["collision_sumo"]) - total(at_fault)
         counts["emergency_stops"] += total(c["emergency_stop"])
         counts["envelope_brakes"] += total(c["envelope_brake"])
 
@@ -312,6 +318,10 @@ def agent_delays(tripinfo: Path, agents_csv: Path) -> dict[str, Any]:
       overloaded crossing timeLoss exceeded it by 0.35 to 2.35 s. SUMO also writes the people it has
       loaded whose departure time has not come, with ``depart="-1"`` and no walk: they are left out
       (it inserts walkers on their step whatever the crowd: there is no waiting to enter).
+
+    A person's waiting time is its walks' ``waitingTime`` summed, ended or not: the time it stood
+    still, what a policy that lets cars through by stopping people costs them, apart from the
+    slower walking its timeLoss counts as well.
     """
     rows = []
     if tripinfo.exists():
@@ -331,28 +341,31 @@ def agent_delays(tripinfo: Path, agents_csv: Path) -> dict[str, Any]:
             if float(person.get("depart")) < 0:
                 continue
             ended = [float(w.get("arrival", "-1")) >= 0 for w in walks]
-            lost = [float(w.get("timeLoss", "0")) if done else max(float(w.get("timeLoss", "0")), float(w.get("waitingTime", "0")))
-                    for w, done in zip(walks, ended)]
+            waited = [float(w.get("waitingTime", "0")) for w in walks]
+            lost = [float(w.get("timeLoss", "0")) if done else max(float(w.get("timeLoss", "0")), wait)
+                    for w, done, wait in zip(walks, ended, waited)]
             completed = bool(walks) and all(ended)
             rows.append({"agent_id": person.get("id"), "kind": "pedestrian", "state": "completed" if completed else "unfinished",
                          "completed": int(completed), "depart_s": float(person.get("depart")),
-                         "duration_s": sum(float(w.get("duration", "0")) for w in walks), "delay_s": sum(lost)})
+                         "duration_s": sum(float(w.get("duration", "0")) for w in walks), "delay_s": sum(lost),
+                         "waiting_s": sum(waited)})
     with open_text(agents_csv, "w") as handle:
         writer = csv.DictWriter(handle, AGENT_COLUMNS)
         writer.writeheader()
         writer.writerows(rows)
 
-    def mean_delay(kind: str) -> float | None:
-        delays = [r["delay_s"] for r in rows if r["kind"] == kind]
-        return round(float(np.mean(delays)), 3) if delays else None
+    def mean(kind: str, column: str) -> float | None:
+        values = [r[column] for r in rows if r["kind"] == kind]
+        return round(float(np.mean(values)), 3) if values else None
 
     count = lambda kind, state: sum(r["kind"] == kind and r["state"] == state for r in rows)
     return {
         "vehicles_completed": count("vehicle", "completed"), "vehicles_unfinished": count("vehicle", "unfinished"),
         "vehicles_undeparted": count("vehicle", "undeparted"),
         "pedestrians_completed": count("pedestrian", "completed"), "pedestrians_unfinished": count("pedestrian", "unfinished"),
-        "vehicle_mean_delay_s": mean_delay("vehicle"),
-        "pedestrian_mean_delay_s": mean_delay("pedestrian"),
+        "vehicle_mean_delay_s": mean("vehicle", "delay_s"),
+        "pedestrian_mean_delay_s": mean("pedestrian", "delay_s"),
+        "pedestrian_mean_waiting_s": mean("pedestrian", "waiting_s"),
     }
 
 

@@ -26,13 +26,15 @@ from chicken_traffic.sumo.scenario import Scenario
 
 PAIR_COLUMNS = ["vehicle", "person", "crossing", "geometry", "path", "path_station", "vehicle_distance", "pedestrian_distance",
                 "vehicle_speed", "vehicle_desired", "vehicle_xy", "vehicle_angle", "person_xy", "person_speed",
-                "person_along", "person_across", "person_walk", "conflict_speed",
+                "person_along", "person_across", "person_walk", "conflict_speed", "person_on_crossing", "person_to_kerb",
                 "zone_before", "zone_after", "band_low", "band_high", "reach_low"]
 """``geometry``: the conflict's ``CrossingPath``; ``path``: its path's number in
 ``PairFinder.paths``, ``path_station``: the conflict point's arc length along it; ``person_along``: the person's offset along the
 vehicle's path from the conflict point (m, positive ahead); ``person_across``: its place on the
 crossing, the arc length from the conflict point in the direction it walks (negative before it);
-``person_walk``: its speed in that direction (m/s); ``conflict_speed``: the speed limit of the vehicle's lane at the conflict point; ``zone_before``,
+``person_walk``: its speed in that direction (m/s); ``person_on_crossing``: its road is the crossing;
+``person_to_kerb``: how far it is, in that direction, from the end of the crossing it steps on at
+(negative once past it); ``conflict_speed``: the speed limit of the vehicle's lane at the conflict point; ``zone_before``,
 ``zone_after``: how far before and after the conflict point the vehicle's front is when its body
 first and last touches the crossing (``geometry.zone_extent``: ``after`` includes the body's
 length); ``band_low``, ``band_high``: the
@@ -234,7 +236,7 @@ class PairFinder:
                 (ax, ay), (bx, by) = self.conflicts.ends[conflict.crossing]
                 approaches.append((vehicle_id, conflict.crossing, conflict.geometry, self.paths.index(conflict.geometry.path),
                                    conflict.geometry.station, distance, r[speed_id], min(r[allowed], fast),
-                                   *r[position], r[angle_id], *conflict.point, *conflict.direction, bx - ax, by - ay,
+                                   *r[position], r[angle_id], *conflict.point, *conflict.direction, ax, ay, bx - ax, by - ay,
                                    conflict.speed_limit, *self.extents(conflict)))
                 met.extend(near)
                 counts.append(len(near))
@@ -242,7 +244,7 @@ class PairFinder:
         if not approaches:
             return {}
         vehicle, crossing, geometry, path, *vehicle_columns = zip(*approaches)
-        (path_station, distance, vehicle_speed, desired, vx, vy, vehicle_angle, cx, cy, ux, uy, crossing_x, crossing_y, speed_limit,
+        (path_station, distance, vehicle_speed, desired, vx, vy, vehicle_angle, cx, cy, ux, uy, ax, ay, crossing_x, crossing_y, speed_limit,
          before, after, low, high, reach_low, reach_high) = np.array(vehicle_columns, dtype=float)  # one value per approach
         candidate = np.repeat(np.arange(len(approaches)), counts)  # each candidate pair's approach
         person_id, *person_columns = zip(*people)
@@ -260,15 +262,19 @@ class PairFinder:
         dx, dy, wx, wy = pick(dx), pick(dy), pick(wx), pick(wy)
         low, high, reach_low, reach_high = of(low), of(high), of(reach_low), of(reach_high)
         forward = of(crossing_x) * wx + of(crossing_y) * wy > 0  # walks the crossing's way, or the other
+        # the end it steps on at (the kerb): the crossing's first point walking its way, else its last
+        kerb_x, kerb_y = of(ax) + np.where(forward, 0.0, of(crossing_x)), of(ay) + np.where(forward, 0.0, of(crossing_y))
+        px, py = pick(px), pick(py)
         objects = lambda values: np.array(values, dtype=object)
         return {
             "vehicle": objects(vehicle)[approach], "person": objects(person_id)[at[kept]], "crossing": objects(crossing)[approach],
             "geometry": objects(geometry)[approach], "path": np.array(path)[approach], "path_station": of(path_station),
             "vehicle_distance": of(distance), "pedestrian_distance": pick(gap),
             "vehicle_speed": of(vehicle_speed), "vehicle_desired": of(desired), "vehicle_xy": np.stack([of(vx), of(vy)], axis=1),
-            "vehicle_angle": of(vehicle_angle), "person_xy": np.stack([pick(px), pick(py)], axis=1), "person_speed": pick(person_speed),
+            "vehicle_angle": of(vehicle_angle), "person_xy": np.stack([px, py], axis=1), "person_speed": pick(person_speed),
             "person_along": -(of(ux) * dx + of(uy) * dy), "person_across": -(dx * wx + dy * wy),
             "person_walk": pick(person_speed) * (pick(sin_heading) * wx + pick(cos_heading) * wy), "conflict_speed": of(speed_limit),
+            "person_on_crossing": pick(on_crossing) > 0, "person_to_kerb": (kerb_x - px) * wx + (kerb_y - py) * wy,
             "zone_before": of(before), "zone_after": of(after),
             # the band in the person's own direction over the crossing
             "band_low": np.where(forward, low, -high), "band_high": np.where(forward, high, -low),

@@ -45,6 +45,8 @@ VEHICLE_VARIABLES = [tc.VAR_LANE_ID, tc.VAR_LANEPOSITION, tc.VAR_ROUTE_INDEX, tc
 STUCK_SPEED_MPS = 1.0
 """A leader slower than this is stuck (Autoware crosswalk's ``stuck_vehicle_velocity``): no entering
 a crossing it leaves no room beyond."""
+MOVING_SPEED_MPS = 0.5
+"""A contact in SUMO's collision output with the vehicle at least this fast is one with a moving vehicle."""
 SHOWN_SLOW_FRACTION = 0.75
 """An agent that does not play chicken "shows" SLOW when slower than this share of its desired speed."""
 
@@ -101,6 +103,8 @@ class Run:
         self.controlled_ids: set[str] = set()
         self.sumo_collisions: set[tuple[str, str]] = set()
         """Every (vehicle, person) pair SUMO has reported in contact."""
+        self.moving_contacts: set[tuple[str, str]] = set()
+        """Those SUMO reported at least once with the vehicle moving (``colliderSpeed`` >= :data:`MOVING_SPEED_MPS`)."""
         self._new_contacts: list[tuple[str, str]] = []
         """Pairs SUMO reported in contact for the first time since the last decision step."""
         self.untracked_contacts = 0
@@ -131,6 +135,12 @@ class Run:
         """People SUMO inserted since the last decision step (a person can depart next to a crossing)."""
         self._own_penalties: dict[str, dict[str, float]] = {"vehicle": {}, "pedestrian": {}}
         """Each agent's own crash penalty (s), drawn once (``chicken_traffic.penalties``)."""
+        self._signals = self.conflicts.signals()
+        """The traffic lights whose state says who has the right of way on a crossing."""
+        ways = scenario["right_of_way"]
+        self._takes_cost = ways["mode"] == "net" and ways["taking_cost_s"] > 0 and scenario["penalties"]["beliefs"] == "own"
+        """A pedestrian's game where vehicles have the right of way is played with ``taking_cost_s`` more
+        (with ``beliefs = "own"``: each plays its own symmetric game; a shared game keeps the config's)."""
 
     # -- set-up -----------------------------------------------------------------------------
     def _start(self) -> Any:
@@ -331,8 +341,9 @@ class Run:
         pairs["vehicle_controlled"] = np.array([self.vehicles[v].controlled for v in pairs["vehicle"].tolist()], dtype=bool)
         if self.vehicle_policy.needs_standing_time:
             pairs["vehicle_stopped_s"] = self._standing_times(pairs, now)
+        self._right_of_way(sim, pairs)
         dv, dp = pairs["vehicle_distance"], pairs["pedestrian_distance"]
-        live = (dv > 0) & (dp > 0)
+        live = (dv > 0) & (dp > 0) & ~pairs["pedestrian_yields"]  # one who waits for the vehicle plays no game
         safe = lambda d: np.where(live, np.maximum(d, 0.0), np.nan)  # no game for pairs already past
         penalties = self._penalties(pairs)
         vehicle_decision = self.vehicle_controller.decide_distances(safe(dv), safe(dp), self._drawn("vehicle", penalties))
@@ -346,6 +357,26 @@ class Run:
         self._record(pairs, live, vehicle_decision, pedestrian_decision, vehicle_command, pedestrian_command, judged,
                      decided is not None, penalties, now, recorder)
 
+    def _right_of_way(self, sim: Any, pairs: dict[str, np.ndarray]) -> None:
+        """Add each pair's right of way now: ``vehicle_priority`` (vehicles have it on the crossing: a
+        priority junction's, or a walk signal showing red) and ``pedestrian_yields``: the person then
+        waits, unless it shows intent, on the crossing already or stepping on (faster than
+        ``intent_speed_mps`` and within ``intent_time_s`` of the kerb at its speed); with ``within_reach =
+        "counts"`` also one standing where the vehicle's body can reach it (``reach_low``). With
+        ``right_of_way.mode = "ignore"``, or ``safety = "none"`` (the paper's pure model), every crossing is a zebra."""
+        settings = self.scenario["right_of_way"]
+        if settings["mode"] == "ignore" or self.scenario["safety"] == "none":  # "none": the paper's pure model
+            pairs["vehicle_priority"] = pairs["pedestrian_yields"] = np.zeros(len(pairs["vehicle"]), dtype=bool)
+            return
+        states = {light: sim.trafficlight.getRedYellowGreenState(light) for light in self._signals}
+        pairs["vehicle_priority"] = self.conflicts.vehicle_priority(pairs["crossing"].tolist(), states)
+        speed = pairs["person_speed"]
+        stepping_on = (speed >= settings["intent_speed_mps"]) & (pairs["person_to_kerb"] <= settings["intent_time_s"] * speed)
+        waiting = pairs["vehicle_priority"] & ~(pairs["person_on_crossing"] | stepping_on)
+        if settings["within_reach"] == "counts":  # a turning body cuts the corner where people wait: they count
+            waiting &= pairs["person_across"] < pairs["reach_low"]
+        pairs["pedestrian_yields"] = waiting
+
     def _penalties(self, pairs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Each pair's vehicle's and pedestrian's own crash penalty (s): the scenario's number, or each
         agent's one draw from its distribution (seeded by the run's seed, its role and its id)."""
@@ -356,11 +387,15 @@ class Run:
             for agent in set(pairs[column].tolist()) - drawn.keys():
                 drawn[agent] = draw_penalty(configured[key], seed, role, agent)
             found[role] = np.array([drawn[agent] for agent in pairs[column].tolist()])
+        if self._takes_cost:  # a person who plays for a crossing where vehicles have the right of way risks more
+            found["pedestrian"] = found["pedestrian"] + np.where(pairs["vehicle_priority"], self.scenario["right_of_way"]["taking_cost_s"], 0.0)
         return found
 
     def _drawn(self, role: str, penalties: dict[str, np.ndarray]) -> np.ndarray | None:
-        """The role's per-pair penalties where they are drawn from a distribution; None: the controller's own."""
-        return penalties[role] if is_distribution(self.scenario["penalties"][f"{role}_s"]) else None
+        """The role's per-pair penalties where they differ between pairs (drawn from a distribution, or a
+        pedestrian's with the right-of-way cost); None: the controller's own."""
+        varies = is_distribution(self.scenario["penalties"][f"{role}_s"]) or (role == "pedestrian" and self._takes_cost)
+        return penalties[role] if varies else None
 
     def _record(self, pairs, live, vd, pd, vehicle_command, pedestrian_command, judged: EnvelopeDecision, enveloped: bool,
                 penalties: dict[str, np.ndarray], now: float, recorder: metrics.Recorder) -> None:
@@ -403,14 +438,17 @@ class Run:
         # what the person did before any contact (after it, it is pushed about): did it keep to the assumption?
         broke = c["pedestrian_broke_assumption"][rows]
         judged_now = ~(collided_before | overlap | contact | broke) & ~np.isnan(last_across)
-        breaking = judged_now & breaks_assumption(across, walk, last_across, last_walk, take(band_low), take(band_high),
-                                                  sc["pedestrians"]["speed_mps"], sc["envelope"]["assumption"])
+        # taking a right of way that is not theirs: it waited for the vehicle, and now steps on while the vehicle still has it
+        yields = take(pairs["pedestrian_yields"])
+        taking = c["last_yields"][rows] & ~yields & take(pairs["vehicle_priority"])
+        breaking = judged_now & (taking | breaks_assumption(across, walk, last_across, last_walk, take(band_low), take(band_high),
+                                                            sc["pedestrians"]["speed_mps"], sc["envelope"]["assumption"]))
         last_speed = np.array([self._last_speeds.get(vehicle_ids[i], np.nan) for i in kept.tolist()])
         walked_in = (overlap | contact) & ~(collided_before | broke | breaking) & walked_into_standing_vehicle(take(vehicle_speed), last_speed)
         appeared = np.array([person_ids[i] in self._appeared for i in kept.tolist()], dtype=bool)
         c["pedestrian_broke_assumption"][rows], c["vehicle_could_stop_then"][rows] = metrics.judge_person(
             broke, c["vehicle_could_stop_then"][rows], breaking, walked_in, appeared, can_stop)
-        c["last_across"][rows], c["last_walk"][rows] = across, walk
+        c["last_across"][rows], c["last_walk"][rows], c["last_yields"][rows] = across, walk, yields
         c["collision_geometric"][rows] |= overlap
         c["collision_sumo"][rows] |= contact
         if enveloped:
@@ -469,6 +507,7 @@ class Run:
             "vehicle_speed_mps": pairs["vehicle_speed"][live].round(4), "vehicle_command_mps": vehicle_command[live].round(4),
             "pedestrian_speed_mps": pairs["person_speed"][live].round(4), "pedestrian_command_mps": pedestrian_command[live].round(4),
             "envelope_state": np.where(controlled[live], states, ""),
+            "vehicle_priority": pairs["vehicle_priority"][live].astype(np.int8),
             "vehicle_u_crash": penalties["vehicle"][live].round(4), "pedestrian_u_crash": penalties["pedestrian"][live].round(4),
         })
 
@@ -508,6 +547,8 @@ class Run:
                 for collision in sim.simulation.getCollisions():
                     if collision.type in ("crossing", "walkingarea", "sharedLane") or collision.victim in self.persons:
                         contact = (collision.collider, collision.victim)
+                        if collision.colliderSpeed >= MOVING_SPEED_MPS:
+                            self.moving_contacts.add(contact)
                         if contact not in self.sumo_collisions:
                             self.sumo_collisions.add(contact)
                             self._new_contacts.append(contact)
@@ -557,8 +598,10 @@ class Run:
             # SUMO's contacts outside every recorded interaction count too, as the vehicle's fault (nothing shows otherwise)
             "near_misses": recorder.finished["near_misses"], "collisions": recorder.finished["collisions"] + self.untracked_contacts,
             "collisions_sumo": recorder.finished["collisions_sumo"] + self.untracked_contacts,
+            "collisions_sumo_moving": len(self.moving_contacts),
             "collisions_geometric": recorder.finished["collisions_geometric"],
             "collisions_vehicle_at_fault": recorder.finished["collisions_vehicle_at_fault"] + self.untracked_contacts,
+            "collisions_vehicle_at_fault_unconfirmed": recorder.finished["collisions_vehicle_at_fault_unconfirmed"],
             "collisions_pedestrian_caused": recorder.finished["collisions_pedestrian_caused"],
             "collisions_untracked": self.untracked_contacts,
             "emergency_stops": recorder.finished["emergency_stops"], "envelope_brakes": recorder.finished["envelope_brakes"],

@@ -26,6 +26,8 @@ PEDESTRIAN_POLICIES = ("chicken", "sumo-default", "assertive")
 DEMAND_KINDS = ("routes", "random")
 ARRIVALS = ("poisson", "regular")
 SAFETY_MODES = ("envelope", "none")
+RIGHT_OF_WAY_MODES = ("net", "ignore")
+WITHIN_REACH = ("yields", "counts")
 MAX_SEED = 2**31 - 1
 """SUMO's ``--seed`` is a C ``int``: a larger seed stops SUMO before it starts."""
 KIND = "scenario"
@@ -87,6 +89,19 @@ def default_config() -> dict[str, Any]:
             "reaction_s": "period",  # "period": one decision period, or seconds
             "assumption": "walking",  # or "worst-case" (RSS-like): what a pedestrian may do
             "leader_gap_m": 10.0,  # acceleration to clear first is credited only with no leader this much beyond the zone
+        },
+        # Right of way, read from the net and the signals per crossing and per step (docs/model.md):
+        # "net": where vehicles have it (a priority junction's crossing, a red walk signal), a person off the
+        # crossing who shows no intent to step on yields (no game, not assumed to walk in); "ignore": every
+        # crossing is a zebra (the symmetric game everywhere, as before right of way was read)
+        "right_of_way": {
+            "mode": "net",
+            "intent_speed_mps": 0.5,  # a person faster than this toward the kerb ...
+            "intent_time_s": 0.5,  # ... that would reach it within this time shows intent (steps on)
+            "taking_cost_s": 10.0,  # added to the crash penalty of a pedestrian taking a right of way not theirs
+            # "yields": a waiting person yields wherever it stands; "counts": one standing where the vehicle's
+            # body can reach it (a turning body cuts the corner of the kerb) counts as in its way
+            "within_reach": "yields",
         },
         # vehicle policy "ttc-margin": Autoware Universe's crosswalk module (pass_judge parameters)
         "ttc_margin": {
@@ -167,6 +182,15 @@ def _envelope(t: dict[str, Any]) -> None:
     _choice(p + "assumption", t["assumption"], ASSUMPTIONS)
 
 
+def _right_of_way(t: dict[str, Any]) -> None:
+    p = "right_of_way."
+    _choice(p + "mode", t["mode"], RIGHT_OF_WAY_MODES)
+    t["intent_speed_mps"] = _number(p + "intent_speed_mps", t["intent_speed_mps"], 0.0, 100.0)
+    t["intent_time_s"] = _number(p + "intent_time_s", t["intent_time_s"], 0.0, 60.0, unit="s")
+    t["taking_cost_s"] = _number(p + "taking_cost_s", t["taking_cost_s"], 0.0, 1e6, unit="s")
+    _choice(p + "within_reach", t["within_reach"], WITHIN_REACH)
+
+
 def _ttc_margin(t: dict[str, Any]) -> None:
     p = "ttc_margin."
     for key in ("ego_pass_first_margin_s", "ego_pass_later_margin_s", "additional_margin_s", "stop_distance_m",
@@ -237,6 +261,7 @@ def validate(config: dict[str, Any]) -> dict[str, Any]:
     _ttc_margin(c["ttc_margin"])
     _choice("safety", c["safety"], SAFETY_MODES)
     _envelope(c["envelope"])
+    _right_of_way(c["right_of_way"])
     if v["emergency_decel_mps2"] < v["decel_mps2"]:
         raise ChickenInputError(f"scenario setting 'vehicles.emergency_decel_mps2' must be at least vehicles.decel_mps2 "
                                 f"({v['decel_mps2']:g}), got {v['emergency_decel_mps2']:g}")
