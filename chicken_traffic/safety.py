@@ -89,6 +89,9 @@ STANDING_SPEED_MPS = 0.1
 """A pedestrian slower than this stands: it earns no credit for walking out of the band."""
 VIOLATION_TOLERANCE_MPS = 0.05
 """Speed changes smaller than this do not count as breaking the pedestrian assumption (simulators' rounding)."""
+EDGE_TOLERANCE_M = 0.05
+"""A yielding pedestrian this close past the band's near edge still stands at it (a band clipped to the
+crossing's end begins where people wait; positions are rounded), not in it."""
 DISTANCE_LIMIT, SPEED_LIMIT, MIN_FAST_SPEED = 1e6, 1e3, 1e-3
 """Inputs beyond these (m, m/s) are not measurements: they count as missing and fail safe."""
 
@@ -192,7 +195,9 @@ def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: An
     reach = np.where(_plausible(reach, DISTANCE_LIMIT), np.minimum(reach, near), near)  # never later than the band
     walk, fast = np.where(seen, walk, 0.0), np.where(seen, fast, 1.0)
 
-    inside = (near <= 0) & (far > 0)
+    # a yielding pedestrian at the band's near edge waits there (SUMO's walkers wait on the crossing's end)
+    yields = np.broadcast_to(np.asarray(pedestrian_yields, dtype=bool), d.shape) & seen
+    inside = (near <= np.where(yields, -EDGE_TOLERANCE_M, 0.0)) & (far > 0)
     past = far <= 0
     walking_on = walk >= max(standing_speed_mps, MIN_FAST_SPEED)  # across the band, toward its far edge
     walking = assumption == "walking"
@@ -203,8 +208,7 @@ def envelope(command: Any, desired: Any, vehicle_distance: Any, clear_length: An
     else:
         enter = np.where(inside, 0.0, np.where(past, -far, np.maximum(reach, 0.0)) / fast)
         leave = np.full(len(d), INFINITE_TIME)
-    yields = np.broadcast_to(np.asarray(pedestrian_yields, dtype=bool), d.shape)
-    enter = np.where(seen & yields & ~inside, INFINITE_TIME, np.where(seen, enter, 0.0))
+    enter = np.where(yields & ~inside, INFINITE_TIME, np.where(seen, enter, 0.0))
     room = d - stop_margin_m
 
     surge = min(max_accel_mps2, 1e6)  # how fast the speed can rise (finite, for the arithmetic)

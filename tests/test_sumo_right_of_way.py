@@ -4,6 +4,7 @@ arithmetic, not from the code under test."""
 
 import csv
 import gzip
+import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -13,6 +14,7 @@ import pytest
 from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.sumo import nets
 from chicken_traffic.sumo.conflicts import build_conflict_map
+from chicken_traffic.sumo.envelope import keep_clear
 from chicken_traffic.sumo.runner import MOVING_SPEED_MPS, Run, simulate
 from chicken_traffic.sumo.scenario import load_scenario
 
@@ -146,3 +148,34 @@ def test_every_contact_at_the_vehicle_s_fault_is_one_sumo_reports(city_run):
     moving = {(c.get("collider"), c.get("victim")) for c in ET.parse(out / "collisions.xml").getroot().iter("collision")
               if c.get("victim") in people and float(c.get("colliderSpeed")) >= MOVING_SPEED_MPS}
     assert summary["collisions_sumo_moving"] == len(moving)
+
+
+def test_within_reach_before_zone_counts_only_until_the_car_is_in_its_zone():
+    grid = load_scenario(SCENARIOS / "grid.toml")
+    scenario = grid.with_overrides(right_of_way={**grid["right_of_way"], "within_reach": "before-zone"})
+    run = Run(scenario, "chicken", "chicken", Path("unused"), progress=False)
+    standing = dict(person_speed=[0.0] * 3, person_to_kerb=[0.0] * 3, person_on_crossing=[False] * 3, person_across=[-1.3] * 3,
+                    reach_low=[-2.0] * 3, vehicle_speed=[5.0] * 3)
+    # the zone begins 2.25 m before the conflict point: 10 m and 2.26 m away count, 2.25 m (at its edge) and in it yield
+    pairs = pairs_at(":A1_c0", **standing, vehicle_distance=[10.0, 2.26, 2.25], zone_before=[2.25] * 3)
+    run._right_of_way(None, pairs)
+    assert pairs["pedestrian_yields"].tolist() == [False, False, True]
+
+
+KEEP_CLEAR = load_scenario(SCENARIOS / "grid.toml")
+
+
+@pytest.mark.parametrize("zone_distance, speed, can_clear, expected", [
+    # waits 1 m before the zone: v = 4.5 (sqrt(0.5**2 + 2 * 19 / 4.5) - 0.5) = 11.019 m/s for 20 m at 10 m/s
+    (20.0, 10.0, False, 4.5 * (math.sqrt(0.25 + 2 * 19 / 4.5) - 0.5)),
+    (5.0, 2.0, False, 4.5 * (math.sqrt(0.25 + 2 * 4 / 4.5) - 0.5)),  # 4.158 m/s: rising to it is allowed, it still stops
+    (10.0, 10.0, False, 13.0),  # 100 / 9 = 11.1 m to stop comfortably > 10 m: too close, drives on as capped
+    (20.0, 10.0, True, 13.0),  # room beyond the zone: nothing to wait for
+    (-1.0, 3.0, False, 13.0),  # in the zone already: it leaves
+])
+def test_keep_clear_waits_before_a_crossing_it_could_not_leave(zone_distance, speed, can_clear, expected):
+    zone_before = 2.25
+    pairs = {"vehicle_distance": np.array([zone_distance + zone_before]), "zone_before": np.array([zone_before]),
+             "zone_after": np.array([7.0]), "vehicle_speed": np.array([speed]), "vehicle_desired": np.array([13.89])}
+    capped = keep_clear(pairs, np.array([13.0]), np.array([can_clear]), KEEP_CLEAR)
+    assert capped[0] == pytest.approx(expected)

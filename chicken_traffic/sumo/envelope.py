@@ -19,7 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from chicken_traffic.safety import EMERGENCY, EnvelopeDecision, envelope
+from chicken_traffic.safety import EMERGENCY, EnvelopeDecision, envelope, stopping_distance
+from chicken_traffic.sumo.policies import yielding_speed
 from chicken_traffic.sumo.geometry import Polylines
 
 
@@ -63,6 +64,20 @@ def reachable_speed(decided: EnvelopeDecision, speed: np.ndarray, scenario: Mapp
     vehicles, period = scenario["vehicles"], scenario["decision_period_s"]
     decel = np.where(decided.state == EMERGENCY, vehicles["emergency_decel_mps2"], vehicles["decel_mps2"])
     return np.maximum(decided.cap, speed - decel * period)
+
+
+def keep_clear(pairs: Mapping[str, np.ndarray], cap: np.ndarray, can_clear: np.ndarray, scenario: Mapping[str, Any]) -> np.ndarray:
+    """``cap`` lowered where a car must wait before the crossing (Autoware's stuck-vehicle and keep-clear
+    rules): its leader is stuck and leaves no room beyond the zone (``can_clear`` False), so entering
+    would leave it standing on the crossing in front of walkers. It waits ``STOP_MARGIN_M`` before the
+    zone (``policies.yielding_speed``) where it can still stop there at its comfortable deceleration,
+    braking no harder than that; a car already too close, or in the zone, drives on as capped. Never
+    raises ``cap``."""
+    distance, _ = zone(pairs, scenario)
+    speed, decel, period = pairs["vehicle_speed"], scenario["vehicles"]["decel_mps2"], scenario["decision_period_s"]
+    waits = ~np.asarray(can_clear, dtype=bool) & (distance > 0) & (distance >= stopping_distance(speed, decel))
+    wait_speed = np.maximum(yielding_speed(pairs["vehicle_desired"], distance, decel, period), speed - decel * period)
+    return np.where(waits, np.minimum(cap, wait_speed), cap)
 
 
 def body_chord(pairs: Mapping[str, np.ndarray], length: float, paths: Polylines) -> tuple[np.ndarray, np.ndarray]:

@@ -107,7 +107,7 @@ _TABLE_COLUMNS = {
     "pedestrian_broke_assumption": (bool, False),
     "vehicle_could_stop_then": (bool, False),  # when it first did, the vehicle could still stop before the zone
     "last_across": (float, math.nan), "last_walk": (float, math.nan),
-    "last_yields": (bool, False),  # at the last step the person waited for a vehicle that had the right of way
+    "waited": (bool, False),  # the person has waited (yielded) for a vehicle that had the right of way
     "vehicle_u_crash": (float, math.nan), "pedestrian_u_crash": (float, math.nan),  # the agents' own penalties (s)
     "last_met_s": (float, math.nan),  # the last decision step the pair was met at (Recorder.close_unseen)
 }

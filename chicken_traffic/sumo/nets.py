@@ -95,11 +95,17 @@ def build_net(name: str, sources_dir: Path = SOURCES_DIR, cache_dir: Path | None
     return target
 
 
+SUMO_PREFIX = "sumo:"
+"""A net named ``sumo:RELATIVE/PATH.net.xml`` lies inside SUMO's installation (SUMO_HOME): one of the
+example nets the wheel ships, such as ``sumo:tools/game/DRT/osm.net.xml`` (an OSM import)."""
+
+
 def resolve_net(net: str, sources_dir: Path = SOURCES_DIR) -> Path:
-    """A net name of ``sumo_nets/`` (built on demand) or a path to an existing ``.net.xml``."""
+    """A net name of ``sumo_nets/`` (built on demand), a ``sumo:`` path inside SUMO's installation
+    (:data:`SUMO_PREFIX`) or a path to an existing ``.net.xml``."""
     if net in NETS or any((sources_dir / f"{net}{suffix}").exists() for suffix in (".nod.xml", ".netgcfg", ".netccfg")):
         return build_net(net, sources_dir)
-    path = Path(net)
+    path = backend.sumo_home() / net[len(SUMO_PREFIX):] if net.startswith(SUMO_PREFIX) else Path(net)
     if path.suffixes[-2:] != [".net", ".xml"]:
         raise ChickenInputError(f"net {net!r} is neither a known net ({', '.join(NETS)}) nor a .net.xml file")
     if not path.is_file():

@@ -226,7 +226,8 @@ class Run:
         credit, can_clear = self._leader_room(sim, pairs, controlled)
         decided = envelope.pair_envelope(pairs, target, self.scenario, credit, can_clear)
         reachable = envelope.reachable_speed(decided, pairs["vehicle_speed"], self.scenario)
-        return np.where(controlled, reachable, np.nan), decided
+        capped = envelope.keep_clear(pairs, reachable, can_clear, self.scenario)
+        return np.where(controlled, capped, np.nan), decided
 
     def _leader_room(self, sim: Any, pairs: dict[str, np.ndarray], controlled: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """For each pair: the acceleration (m/s^2) its vehicle may count on to clear first (its own,
@@ -373,8 +374,11 @@ class Run:
         speed = pairs["person_speed"]
         stepping_on = (speed >= settings["intent_speed_mps"]) & (pairs["person_to_kerb"] <= settings["intent_time_s"] * speed)
         waiting = pairs["vehicle_priority"] & ~(pairs["person_on_crossing"] | stepping_on)
-        if settings["within_reach"] == "counts":  # a turning body cuts the corner where people wait: they count
-            waiting &= pairs["person_across"] < pairs["reach_low"]
+        if settings["within_reach"] != "yields":  # a turning body cuts the corner where people wait: they count
+            in_reach = pairs["person_across"] >= pairs["reach_low"]
+            if settings["within_reach"] == "before-zone":  # ... until the car is in the zone: then it leaves
+                in_reach &= pairs["vehicle_distance"] > pairs["zone_before"]
+            waiting &= ~in_reach
         pairs["pedestrian_yields"] = waiting
 
     def _penalties(self, pairs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -438,9 +442,9 @@ class Run:
         # what the person did before any contact (after it, it is pushed about): did it keep to the assumption?
         broke = c["pedestrian_broke_assumption"][rows]
         judged_now = ~(collided_before | overlap | contact | broke) & ~np.isnan(last_across)
-        # taking a right of way that is not theirs: it waited for the vehicle, and now steps on while the vehicle still has it
-        yields = take(pairs["pedestrian_yields"])
-        taking = c["last_yields"][rows] & ~yields & take(pairs["vehicle_priority"])
+        # taking a right of way that is not theirs: it waited for the vehicle, and is on the crossing while the vehicle has it
+        waited = c["waited"][rows] | take(pairs["pedestrian_yields"])
+        taking = waited & take(pairs["person_on_crossing"]) & take(pairs["vehicle_priority"])
         breaking = judged_now & (taking | breaks_assumption(across, walk, last_across, last_walk, take(band_low), take(band_high),
                                                             sc["pedestrians"]["speed_mps"], sc["envelope"]["assumption"]))
         last_speed = np.array([self._last_speeds.get(vehicle_ids[i], np.nan) for i in kept.tolist()])
@@ -448,7 +452,7 @@ class Run:
         appeared = np.array([person_ids[i] in self._appeared for i in kept.tolist()], dtype=bool)
         c["pedestrian_broke_assumption"][rows], c["vehicle_could_stop_then"][rows] = metrics.judge_person(
             broke, c["vehicle_could_stop_then"][rows], breaking, walked_in, appeared, can_stop)
-        c["last_across"][rows], c["last_walk"][rows], c["last_yields"][rows] = across, walk, yields
+        c["last_across"][rows], c["last_walk"][rows], c["waited"][rows] = across, walk, waited
         c["collision_geometric"][rows] |= overlap
         c["collision_sumo"][rows] |= contact
         if enveloped:

@@ -27,7 +27,7 @@ DEMAND_KINDS = ("routes", "random")
 ARRIVALS = ("poisson", "regular")
 SAFETY_MODES = ("envelope", "none")
 RIGHT_OF_WAY_MODES = ("net", "ignore")
-WITHIN_REACH = ("yields", "counts")
+WITHIN_REACH = ("yields", "counts", "before-zone")
 MAX_SEED = 2**31 - 1
 """SUMO's ``--seed`` is a C ``int``: a larger seed stops SUMO before it starts."""
 KIND = "scenario"
