@@ -15,6 +15,7 @@ from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.sumo import nets
 from chicken_traffic.sumo.conflicts import build_conflict_map
 from chicken_traffic.sumo.envelope import keep_clear
+from chicken_traffic.sumo.metrics import taking_right_of_way
 from chicken_traffic.sumo.runner import MOVING_SPEED_MPS, Run, simulate
 from chicken_traffic.sumo.scenario import load_scenario
 
@@ -179,3 +180,31 @@ def test_keep_clear_waits_before_a_crossing_it_could_not_leave(zone_distance, sp
              "zone_after": np.array([7.0]), "vehicle_speed": np.array([speed]), "vehicle_desired": np.array([13.89])}
     capped = keep_clear(pairs, np.array([13.0]), np.array([can_clear]), KEEP_CLEAR)
     assert capped[0] == pytest.approx(expected)
+
+
+def test_taking_a_right_of_way_is_stepping_on_after_waiting_while_the_vehicle_has_it():
+    # one person over five steps: approaching (no wait yet), waiting, waiting, on the crossing, still on it
+    waited, steps = np.array([False]), []
+    for yields, on, priority in [(False, False, True), (True, False, True), (True, False, True), (False, True, True), (False, True, True)]:
+        waited, taking = taking_right_of_way(waited, np.array([yields]), np.array([on]), np.array([priority]))
+        steps.append((bool(waited[0]), bool(taking[0])))
+    assert steps == [(False, False), (True, False), (True, False), (True, True), (True, True)]
+    # on at a green walk signal after waiting, or on without having waited: no taking
+    assert not taking_right_of_way(np.array([True]), np.array([False]), np.array([True]), np.array([False]))[1][0]
+    assert not taking_right_of_way(np.array([False]), np.array([False]), np.array([True]), np.array([True]))[1][0]
+
+
+def test_a_person_who_took_the_right_of_way_broke_the_assumption(city_run):
+    out, _ = city_run
+    interactions = rows(out / "interactions.csv")
+    # (after a contact a person's steps are not judged: it is pushed about)
+    took = [r for r in interactions if r["pedestrian_took_right_of_way"] == "1" and r["collision"] == "0"]
+    assert took and all(r["pedestrian_broke_assumption"] == "1" for r in took)
+
+
+def test_a_net_inside_sumo_s_installation_by_its_sumo_path():
+    from chicken_traffic.sumo.backend import sumo_home
+
+    assert nets.resolve_net("sumo:tools/game/DRT/osm.net.xml") == sumo_home() / "tools/game/DRT/osm.net.xml"
+    with pytest.raises(ChickenInputError, match="does not exist"):
+        nets.resolve_net("sumo:tools/no/such.net.xml")

@@ -33,7 +33,7 @@ INTERACTION_COLUMNS = [
     "pedestrian_min_speed_mps", "passed_first",
     "min_separation_m", "near_miss", "collision_sumo", "collision_geometric", "collision",
     "envelope_brake", "emergency_stop", "pedestrian_broke_assumption", "collision_vehicle_at_fault",
-    "vehicle_u_crash", "pedestrian_u_crash",
+    "vehicle_u_crash", "pedestrian_u_crash", "pedestrian_took_right_of_way",
 ]
 DECISION_BATCH_ROWS = 20_000
 """Decision rows kept before they are written (an interrupted run writes them too; a killed one loses them)."""
@@ -108,9 +108,21 @@ _TABLE_COLUMNS = {
     "vehicle_could_stop_then": (bool, False),  # when it first did, the vehicle could still stop before the zone
     "last_across": (float, math.nan), "last_walk": (float, math.nan),
     "waited": (bool, False),  # the person has waited (yielded) for a vehicle that had the right of way
+    "took_right_of_way": (bool, False),  # ... and then stepped on while the vehicle still had it
     "vehicle_u_crash": (float, math.nan), "pedestrian_u_crash": (float, math.nan),  # the agents' own penalties (s)
     "last_met_s": (float, math.nan),  # the last decision step the pair was met at (Recorder.close_unseen)
 }
+
+
+def taking_right_of_way(waited: np.ndarray, yields: np.ndarray, on_crossing: np.ndarray,
+                        vehicle_priority: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(waited, taking)`` of interactions this step, element-wise: a person has waited once it yielded
+    to a vehicle with the right of way; it takes a right of way that is not theirs when, having waited,
+    it is on the crossing while the vehicle still has it (which breaks the envelope's assumption: the
+    vehicle must stop if it still can). Stepping on at a green walk signal, or without having waited
+    (first seen on the crossing), is no taking."""
+    waited = np.asarray(waited, dtype=bool) | np.asarray(yields, dtype=bool)
+    return waited, waited & np.asarray(on_crossing, dtype=bool) & np.asarray(vehicle_priority, dtype=bool)
 
 
 def vehicle_at_fault(collision: np.ndarray, broke_assumption: np.ndarray, could_stop_then: np.ndarray) -> np.ndarray:
@@ -266,6 +278,7 @@ class Recorder:
             "envelope_brake": flags(c["envelope_brake"]), "emergency_stop": flags(c["emergency_stop"]),
             "pedestrian_broke_assumption": flags(c["pedestrian_broke_assumption"]), "collision_vehicle_at_fault": flags(at_fault),
             "vehicle_u_crash": rounded(c["vehicle_u_crash"], 4), "pedestrian_u_crash": rounded(c["pedestrian_u_crash"], 4),
+            "pedestrian_took_right_of_way": flags(c["took_right_of_way"]),
         }
         self.interactions.writerows(zip(*(columns[name] for name in INTERACTION_COLUMNS)))
         self._free.extend(rows.tolist())

@@ -27,12 +27,12 @@ AGAINST_DEMAND = [
     ("pedestrian_mean_delay_s", "pedestrian delay (s)", True),
     ("pedestrian_mean_waiting_s", "pedestrian waiting (s)", False),  # mostly near 0: a log axis magnifies hundredths
     ("near_misses_per_1000_interactions", "near misses\nper 1,000 interactions", False),
-    ("collisions_per_1000_interactions", "collisions\nper 1,000 interactions", False),
+    ("collisions_sumo_per_1000_interactions", "SUMO contacts\nper 1,000 interactions", False),
 ]
 """The panels of ``comparison``: metric, axis label, logarithmic (delays span orders of magnitude)."""
 PARETO_X = "vehicle_mean_delay_s"
 PARETO = [
-    ("collisions_per_1000_interactions", "collisions per 1,000 interactions", False),
+    ("collisions_sumo_per_1000_interactions", "SUMO contacts per 1,000 interactions", False),
     ("pedestrian_mean_delay_s", "mean pedestrian delay (s)", True),
 ]
 """The Pareto view's rows: y, axis label, logarithmic. Both have the vehicles' mean delay as x (log),

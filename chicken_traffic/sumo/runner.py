@@ -442,9 +442,9 @@ class Run:
         # what the person did before any contact (after it, it is pushed about): did it keep to the assumption?
         broke = c["pedestrian_broke_assumption"][rows]
         judged_now = ~(collided_before | overlap | contact | broke) & ~np.isnan(last_across)
-        # taking a right of way that is not theirs: it waited for the vehicle, and is on the crossing while the vehicle has it
-        waited = c["waited"][rows] | take(pairs["pedestrian_yields"])
-        taking = waited & take(pairs["person_on_crossing"]) & take(pairs["vehicle_priority"])
+        waited, taking = metrics.taking_right_of_way(c["waited"][rows], take(pairs["pedestrian_yields"]),
+                                                     take(pairs["person_on_crossing"]), take(pairs["vehicle_priority"]))
+        c["took_right_of_way"][rows] |= taking
         breaking = judged_now & (taking | breaks_assumption(across, walk, last_across, last_walk, take(band_low), take(band_high),
                                                             sc["pedestrians"]["speed_mps"], sc["envelope"]["assumption"]))
         last_speed = np.array([self._last_speeds.get(vehicle_ids[i], np.nan) for i in kept.tolist()])

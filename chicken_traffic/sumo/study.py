@@ -31,7 +31,7 @@ COUNTED = ["vehicle_mean_delay_s", "pedestrian_mean_delay_s", "pedestrian_mean_w
            "vehicles_undeparted", "pedestrians_unfinished", "wall_seconds"]
 """Metrics of a run's summary the comparison averages (one a summary lacks counts as undefined): the
 people's delay and waiting beside the cars' delay, so a policy that speeds cars by stopping people shows it."""
-RATES = ["collisions_per_1000_interactions", "near_misses_per_1000_interactions", "collisions_per_hour", "near_misses_per_hour"]
+RATES = ["collisions_per_1000_interactions", "collisions_sumo_per_1000_interactions", "near_misses_per_1000_interactions", "collisions_per_hour", "near_misses_per_hour"]
 """Metrics derived per run by :func:`exposure_rates`."""
 METRICS = COUNTED + RATES
 """Every metric of ``comparison.csv``: each has its mean and ``_ci95_low``/``_ci95_high`` columns."""
@@ -51,6 +51,8 @@ def exposure_rates(summary: dict[str, Any]) -> dict[str, float]:
     """A run's collisions and near misses per 1,000 interactions and per simulated hour."""
     return {
         "collisions_per_1000_interactions": per_1000_interactions(summary["collisions"], summary["interactions"]),
+        # what every claim about contacts rests on: SUMO's own collision output (older summaries lack it)
+        "collisions_sumo_per_1000_interactions": per_1000_interactions(summary.get("collisions_sumo", math.nan), summary["interactions"]),
         "near_misses_per_1000_interactions": per_1000_interactions(summary["near_misses"], summary["interactions"]),
         "collisions_per_hour": per_hour(summary["collisions"], summary["sim_seconds"]),
         "near_misses_per_hour": per_hour(summary["near_misses"], summary["sim_seconds"]),
@@ -151,8 +153,8 @@ SHOWN = [
     ("interactions", "interactions", _estimate("{:.1f}")),
     ("games_played", "games", _estimate("{:.1f}")),
     ("near_misses", "near misses", _estimate("{:.1f}")),
-    ("collisions", "collisions", _estimate("{:.1f}")),
-    ("collisions_per_1000_interactions", "coll/1k int", _estimate("{:.2f}")),
+    ("collisions_sumo", "SUMO contacts", _estimate("{:.1f}")),
+    ("collisions_sumo_per_1000_interactions", "SUMO/1k int", _estimate("{:.2f}")),
 ]
 """The metrics of the printed table and the report (means ± half the 95% interval)."""
 GROUP_TITLES = {"pedestrian_policy": "pedestrians", "pedestrians_per_hour": "ped/h", "policy": "vehicles"}
