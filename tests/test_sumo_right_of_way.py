@@ -69,8 +69,8 @@ def pairs_at(crossing: str, **columns) -> dict[str, np.ndarray]:
             **{name: np.asarray(values) for name, values in columns.items()}}
 
 
-PEOPLE = dict(  # standing at the kerb; 1.3 m/s at 0.6 m (0.46 s away) and at 0.7 m (0.54 s); 0.4 m/s at 0.1 m; on it
-    person_speed=[0.0, 1.3, 1.3, 0.4, 1.3], person_to_kerb=[0.0, 0.6, 0.7, 0.1, -1.0],
+PEOPLE = dict(  # standing at the kerb; running 2.5 m/s at 1.2 m (0.48 s away) and at 1.3 m (0.52 s); walking 1.3 m/s at 0.1 m; on it
+    person_speed=[0.0, 2.5, 2.5, 1.3, 1.3], person_to_kerb=[0.0, 1.2, 1.3, 0.1, -1.0],
     person_on_crossing=[False, False, False, False, True], person_across=[-1.3, -1.9, -2.0, -1.4, 0.5],
     reach_low=[-1.0] * 5, vehicle_speed=[10.0] * 5)
 
@@ -80,7 +80,7 @@ def test_who_yields_at_a_crossing_where_vehicles_have_the_right_of_way():
     pairs = pairs_at(":A1_c0", **PEOPLE)
     run._right_of_way(None, pairs)  # the grid has no signals: SUMO is not asked
     assert pairs["vehicle_priority"].tolist() == [True] * 5
-    # intent: 0.6 m <= 0.5 s * 1.3 m/s = 0.65 m steps on; 0.7 m does not; 0.4 m/s is below 0.5 m/s
+    # intent: 1.2 m <= 0.5 s * 2.5 m/s = 1.25 m steps on; 1.3 m does not; a walk (1.3 m/s) is below 2 m/s: a walker stops at the kerb
     assert pairs["pedestrian_yields"].tolist() == [True, False, True, True, False]
     for changes in ({"right_of_way": {**run.scenario["right_of_way"], "mode": "ignore"}}, {"safety": "none"}):
         plain = Run(run.scenario.with_overrides(**changes), "chicken", "chicken", Path("unused"), progress=False)
@@ -208,3 +208,36 @@ def test_a_net_inside_sumo_s_installation_by_its_sumo_path():
     assert nets.resolve_net("sumo:tools/game/DRT/osm.net.xml") == sumo_home() / "tools/game/DRT/osm.net.xml"
     with pytest.raises(ChickenInputError, match="does not exist"):
         nets.resolve_net("sumo:tools/no/such.net.xml")
+
+
+def signal_state(net: Path, light: str, time_s: float) -> tuple[str, float]:
+    """A static program's state at ``time_s`` from the net file's phases (offset 0), and how far (s) that
+    instant is from the nearest phase switch."""
+    logic = next(t for t in ET.parse(net).getroot().iter("tlLogic") if t.get("id") == light)
+    phases = [(float(p.get("duration")), p.get("state")) for p in logic.iter("phase")]
+    cycle = sum(duration for duration, _ in phases)
+    at, start = time_s % cycle, 0.0
+    for duration, state in phases:
+        if at < start + duration:
+            return state, min(at - start, start + duration - at)
+        start += duration
+    raise AssertionError("unreachable")
+
+
+def test_a_signalised_crossing_s_right_of_way_follows_its_phase_step_by_step(city_run):
+    """Every decision row at the city's signalised crossings against the program in the net file,
+    worked out by hand from the phases' durations (rows within a step of a phase switch are left out)."""
+    out, _ = city_run
+    net = nets.build_net("city")
+    index = {c: found[0][1] for c, found in entry_states(net).items() if found and found[0][0] == "3"}
+    checked = {0: 0, 1: 0}
+    for row in rows(out / "decisions.csv"):
+        if row["crossing_id"] not in index:
+            continue
+        state, margin = signal_state(net, "3", float(row["time_s"]))
+        if margin < 0.6:
+            continue
+        expected = int(state[index[row["crossing_id"]]] not in "Gg")
+        assert int(row["vehicle_priority"]) == expected, row
+        checked[expected] += 1
+    assert checked[0] > 10 and checked[1] > 10  # both phases seen

@@ -46,7 +46,8 @@ STUCK_SPEED_MPS = 1.0
 """A leader slower than this is stuck (Autoware crosswalk's ``stuck_vehicle_velocity``): no entering
 a crossing it leaves no room beyond."""
 MOVING_SPEED_MPS = 0.5
-"""A contact in SUMO's collision output with the vehicle at least this fast is one with a moving vehicle."""
+"""A contact in SUMO's collision output with the vehicle at least this fast is one with a moving vehicle
+(and, with the person this fast, a person walking into the car)."""
 SHOWN_SLOW_FRACTION = 0.75
 """An agent that does not play chicken "shows" SLOW when slower than this share of its desired speed."""
 
@@ -105,8 +106,9 @@ class Run:
         """Every (vehicle, person) pair SUMO has reported in contact."""
         self.moving_contacts: set[tuple[str, str]] = set()
         """Those SUMO reported at least once with the vehicle moving (``colliderSpeed`` >= :data:`MOVING_SPEED_MPS`)."""
-        self._new_contacts: list[tuple[str, str]] = []
-        """Pairs SUMO reported in contact for the first time since the last decision step."""
+        self._new_contacts: dict[tuple[str, str], float] = {}
+        """Pairs SUMO reported in contact for the first time since the last decision step, and the person's
+        speed SUMO reported then (``victimSpeed``: walking into the car, or standing)."""
         self.untracked_contacts = 0
         """SUMO contacts with no tracked interaction to hold them (counted as the vehicle's fault)."""
         self.vehicle_collisions: set[tuple[str, str]] = set()
@@ -423,8 +425,9 @@ class Run:
         tracked = live | ((distance + clear > 0) & (pairs["person_across"] < band_high))
         known = recorder.lookup(keys)
         recorded = tracked | (known >= 0)
-        reported = np.zeros(len(keys), dtype=bool)
-        reported[list(self._attribute_contacts(keys, recorded.tolist(), gap.tolist()))] = True
+        reported, stepping_speed = np.zeros(len(keys), dtype=bool), np.zeros(len(keys))
+        for i, speed in self._attribute_contacts(keys, recorded.tolist(), gap.tolist()).items():
+            reported[i], stepping_speed[i] = True, speed
         kept = np.flatnonzero(recorded)
         rows = recorder.rows([keys[i] for i in kept.tolist()], now, controlled[kept], known[kept])
         c = recorder.columns
@@ -442,11 +445,17 @@ class Run:
         # what the person did before any contact (after it, it is pushed about): did it keep to the assumption?
         broke = c["pedestrian_broke_assumption"][rows]
         judged_now = ~(collided_before | overlap | contact | broke) & ~np.isnan(last_across)
-        waited, taking = metrics.taking_right_of_way(c["waited"][rows], take(pairs["pedestrian_yields"]),
-                                                     take(pairs["person_on_crossing"]), take(pairs["vehicle_priority"]))
+        # on the crossing, or (SUMO's own record) walking into the car as the contact began
+        stepping_in = take(pairs["person_on_crossing"]) | (contact & (take(stepping_speed) >= MOVING_SPEED_MPS))
+        waited, taking = metrics.taking_right_of_way(c["waited"][rows], take(pairs["pedestrian_yields"]), stepping_in,
+                                                     take(pairs["vehicle_priority"]))
         c["took_right_of_way"][rows] |= taking
-        breaking = judged_now & (taking | breaks_assumption(across, walk, last_across, last_walk, take(band_low), take(band_high),
-                                                            sc["pedestrians"]["speed_mps"], sc["envelope"]["assumption"]))
+        # taking the right of way into the car is judged at SUMO's contact itself (a geometric overlap before it, a
+        # waiting person beside a turning body, does not stop the judging): theirs if the car could no longer stop
+        took_into = taking & contact & ~(c["collision_sumo"][rows] | broke) & ~np.isnan(last_across)
+        breaks = breaks_assumption(across, walk, last_across, last_walk, take(band_low), take(band_high),
+                                   sc["pedestrians"]["speed_mps"], sc["envelope"]["assumption"])
+        breaking = took_into | (judged_now & (taking | breaks))
         last_speed = np.array([self._last_speeds.get(vehicle_ids[i], np.nan) for i in kept.tolist()])
         walked_in = (overlap | contact) & ~(collided_before | broke | breaking) & walked_into_standing_vehicle(take(vehicle_speed), last_speed)
         appeared = np.array([person_ids[i] in self._appeared for i in kept.tolist()], dtype=bool)
@@ -515,19 +524,21 @@ class Run:
             "vehicle_u_crash": penalties["vehicle"][live].round(4), "pedestrian_u_crash": penalties["pedestrian"][live].round(4),
         })
 
-    def _attribute_contacts(self, keys: list[tuple[str, str, str]], recorded: list[bool], gaps: list[float]) -> set[int]:
-        """The pair indices that hold SUMO's new contacts: of a (vehicle, person) pair met at several
-        crossings, the one where they are closest. A contact no recorded pair holds is counted apart."""
+    def _attribute_contacts(self, keys: list[tuple[str, str, str]], recorded: list[bool], gaps: list[float]) -> dict[int, float]:
+        """The pair indices that hold SUMO's new contacts, with the person's speed SUMO reported: of a
+        (vehicle, person) pair met at several crossings, the one where they are closest. A contact no
+        recorded pair holds is counted apart."""
         if not self._new_contacts:
-            return set()
+            return {}
         closest: dict[tuple[str, str], int] = {}
         for i, key in enumerate(keys):
             contact = key[:2]
             if recorded[i] and contact in self._new_contacts and (contact not in closest or gaps[i] < gaps[closest[contact]]):
                 closest[contact] = i
-        self.untracked_contacts += len(set(self._new_contacts) - closest.keys())
-        self._new_contacts = []
-        return set(closest.values())
+        self.untracked_contacts += len(self._new_contacts.keys() - closest.keys())
+        held = {i: self._new_contacts[contact] for contact, i in closest.items()}
+        self._new_contacts = {}
+        return held
 
     # -- the loop ---------------------------------------------------------------------------
     def execute(self) -> dict[str, Any]:
@@ -555,7 +566,7 @@ class Run:
                             self.moving_contacts.add(contact)
                         if contact not in self.sumo_collisions:
                             self.sumo_collisions.add(contact)
-                            self._new_contacts.append(contact)
+                            self._new_contacts[contact] = collision.victimSpeed
                     else:
                         self.vehicle_collisions.add((collision.collider, collision.victim))
                 if step % every == 0:

@@ -96,7 +96,7 @@ def default_config() -> dict[str, Any]:
         # crossing is a zebra (the symmetric game everywhere, as before right of way was read)
         "right_of_way": {
             "mode": "net",
-            "intent_speed_mps": 0.5,  # a person faster than this toward the kerb ...
+            "intent_speed_mps": 2.0,  # a person faster than this toward the kerb (running: a walker stops at it) ...
             "intent_time_s": 0.5,  # ... that would reach it within this time shows intent (steps on)
             "taking_cost_s": 10.0,  # added to the crash penalty of a pedestrian taking a right of way not theirs
             # "yields": a waiting person yields wherever it stands; "counts": one standing where the vehicle's
