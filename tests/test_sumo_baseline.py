@@ -31,6 +31,10 @@ def plain_sumo(scenario, routes: Path, out: Path) -> None:
     ("crosswalk", {"duration_s": 300.0, "pedestrians.per_hour": 800.0}, "assertive"),
     # random trips over a city grid with traffic lights and crossings without priority
     ("grid", {"duration_s": 60.0}, "sumo-default"),
+    # the OSM test city: signals whose state the runner reads each step, priority junctions, multi-lane roads
+    ("city", {"duration_s": 300.0}, "sumo-default"),
+    # SUMO's own OSM import, as the wheel ships it (503 crossings)
+    ("sumo_osm", {"duration_s": 300.0}, "assertive"),
 ])
 def test_sumo_default_through_the_runner_is_plain_sumo(tmp_path, name, overrides, pedestrians):
     scenario = load_scenario(SCENARIOS / f"{name}.toml").with_overrides(**overrides)
@@ -83,3 +87,12 @@ def test_writing_the_cars_still_waiting_to_enter_changes_no_traffic(tmp_path):
     assert [trip for trip in trips if trip["depart"] != "-1"] == elements(tmp_path / "without" / "tripinfo.xml", "tripinfo")
     for file, tag in (("tripinfo.xml", "personinfo"), ("collisions.xml", "collision")):
         assert elements(tmp_path / "runner" / file, tag) == elements(tmp_path / "without" / file, tag)
+
+
+def test_the_runner_and_plain_sumo_are_one_sumo_release():
+    """libsumo (the runner) and the eclipse-sumo wheel (plain `sumo`, netconvert) report the same release:
+    else the baseline check compares two simulators."""
+    import libsumo
+
+    printed = subprocess.run([backend.binary("sumo"), "--version"], capture_output=True, text=True, env=backend.environment()).stdout
+    assert libsumo.getVersion()[1] == f"SUMO {backend.version()}" and printed.splitlines()[0].endswith(f" {backend.version()}")
