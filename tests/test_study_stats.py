@@ -45,9 +45,11 @@ def test_rates_by_exposure():
     assert per_1000_interactions(3, 200) == 15.0
     assert per_hour(2, 1800.0) == 4.0
     assert math.isnan(per_1000_interactions(0, 0)) and math.isnan(per_hour(1, 0.0))
-    rates = exposure_rates({"collisions": 1, "collisions_sumo": 2, "near_misses": 4, "interactions": 50, "sim_seconds": 600.0})
+    rates = exposure_rates({"collisions": 1, "collisions_sumo": 2, "collisions_sumo_moving": 3, "near_misses": 4, "interactions": 50,
+                            "sim_seconds": 600.0})
     assert rates == {"collisions_per_1000_interactions": 20.0, "collisions_sumo_per_1000_interactions": 40.0,
-                     "near_misses_per_1000_interactions": 80.0, "collisions_per_hour": 6.0, "near_misses_per_hour": 24.0}
+                     "collisions_sumo_moving_per_1000_interactions": 60.0, "near_misses_per_1000_interactions": 80.0,
+                     "collisions_per_hour": 6.0, "near_misses_per_hour": 24.0}
     older = exposure_rates({"collisions": 1, "near_misses": 4, "interactions": 50, "sim_seconds": 600.0})  # before SUMO's count
     assert math.isnan(older["collisions_sumo_per_1000_interactions"]) and older["collisions_per_1000_interactions"] == 20.0
 

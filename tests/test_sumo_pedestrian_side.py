@@ -45,7 +45,7 @@ def records(runs: dict = RUNS) -> list[dict]:
                          "status": "complete", "attempts": 1, "error": None, "run_dir": f"runs/{policy}-{seed}",
                          "vehicle_mean_delay_s": vehicle, "pedestrian_mean_delay_s": pedestrian,
                          "pedestrian_mean_waiting_s": waiting, "interactions": 100, "near_misses": 0, "collisions": collisions,
-                         "collisions_sumo": collisions,
+                         "collisions_sumo": collisions + 1, "collisions_sumo_moving": collisions,
                          "sim_seconds": 600.0})
     return made
 
@@ -93,12 +93,12 @@ def test_the_pareto_figure_has_the_pedestrians_delay_under_the_safety_panel(spec
     figure = pareto_figure(spec, rows)
     grid = panels(figure)
     assert sorted(grid) == [(0, 0), (0, 1), (1, 0), (1, 1)]  # a row per trade-off, a column per pedestrian policy
-    assert grid[0, 0].get_ylabel() == "SUMO contacts per 1,000 interactions" and grid[1, 0].get_ylabel() == "mean pedestrian delay (s)"
+    assert grid[0, 0].get_ylabel() == "SUMO contacts with a moving car\nper 1,000 interactions" and grid[1, 0].get_ylabel() == "mean pedestrian delay (s)"
     assert grid[1, 0].get_yscale() == "log" and grid[1, 0].get_xscale() == "log"
     assert "the pedestrians' delay (bottom)" in figure.get_suptitle()
     policy_of = {line.color: line.policy for line in series(spec)}
     for (r, c), axes in grid.items():
-        pedestrian_policy, metric = spec.pedestrian_policies[c], ["collisions_sumo_per_1000_interactions", "pedestrian_mean_delay_s"][r]
+        pedestrian_policy, metric = spec.pedestrian_policies[c], ["collisions_sumo_moving_per_1000_interactions", "pedestrian_mean_delay_s"][r]
         drawn = {}
         for container in axes.containers:
             data, _, (x_bars, y_bars) = container.lines

@@ -32,7 +32,7 @@ AGAINST_DEMAND = [
 """The panels of ``comparison``: metric, axis label, logarithmic (delays span orders of magnitude)."""
 PARETO_X = "vehicle_mean_delay_s"
 PARETO = [
-    ("collisions_sumo_per_1000_interactions", "SUMO contacts per 1,000 interactions", False),
+    ("collisions_sumo_moving_per_1000_interactions", "SUMO contacts with a moving car\nper 1,000 interactions", False),
     ("pedestrian_mean_delay_s", "mean pedestrian delay (s)", True),
 ]
 """The Pareto view's rows: y, axis label, logarithmic. Both have the vehicles' mean delay as x (log),

@@ -6,15 +6,18 @@ Each decision step (every ``decision_period_s``):
    subscription per junction with crossings);
 2. pair each vehicle with the pedestrians heading for a crossing its route crosses at the next
    junction, both within ``lookahead_s`` at FAST speed of the conflict point (``pairing``);
-3. decide all live pairs (both still before the conflict point) with one batched
-   ``decide_distances`` call of the vehicle controller and one of the pedestrian controller;
-4. under the safety envelope (``safety = "envelope"``, chicken vehicles), cap every tracked pair's
-   command (``envelope``), braking no harder than the vType's ``decel`` but in an emergency;
-5. command speeds (the policy's registry entry says whether it commands at all: ``sumo-default``
+3. read each pair's right of way (the crossing's entry links; a signal's state now): where vehicles
+   have it, a person off the crossing who shows no intent to step on yields (``_right_of_way``);
+4. decide all live pairs (both still before the conflict point, the person not yielding) with one
+   batched ``decide_distances`` call of the vehicle controller and one of the pedestrian controller;
+5. under the safety envelope (``safety = "envelope"``, chicken vehicles), cap every tracked pair's
+   command (``envelope``), braking no harder than the vType's ``decel`` but in an emergency, and keep
+   clear of a crossing a stuck leader leaves no room beyond (``envelope.keep_clear``);
+6. command speeds (the policy's registry entry says whether it commands at all: ``sumo-default``
    never touches a vehicle): a vehicle or pedestrian in several pairs takes the slowest of its
    commands (``chicken_traffic.safety.slowest_per_agent``); the command is held until the next step;
-6. record decisions, interactions (separation, near misses, SUMO's collision reports, envelope
-   states, whether the person kept to the envelope's assumption).
+7. record decisions, interactions (separation, near misses, SUMO's collision reports, envelope
+   states, whether the person kept to the envelope's assumption or took a right of way not theirs).
 """
 
 from __future__ import annotations
@@ -457,7 +460,9 @@ class Run:
                                    sc["pedestrians"]["speed_mps"], sc["envelope"]["assumption"])
         breaking = took_into | (judged_now & (taking | breaks))
         last_speed = np.array([self._last_speeds.get(vehicle_ids[i], np.nan) for i in kept.tolist()])
-        walked_in = (overlap | contact) & ~(collided_before | broke | breaking) & walked_into_standing_vehicle(take(vehicle_speed), last_speed)
+        # a contact that begins with the car at a standstill is the person's, whatever it did before (the car stopped)
+        begins = (overlap & ~collided_before) | (contact & ~c["collision_sumo"][rows])
+        walked_in = begins & walked_into_standing_vehicle(take(vehicle_speed), last_speed)
         appeared = np.array([person_ids[i] in self._appeared for i in kept.tolist()], dtype=bool)
         c["pedestrian_broke_assumption"][rows], c["vehicle_could_stop_then"][rows] = metrics.judge_person(
             broke, c["vehicle_could_stop_then"][rows], breaking, walked_in, appeared, can_stop)

@@ -31,7 +31,8 @@ COUNTED = ["vehicle_mean_delay_s", "pedestrian_mean_delay_s", "pedestrian_mean_w
            "vehicles_undeparted", "pedestrians_unfinished", "wall_seconds"]
 """Metrics of a run's summary the comparison averages (one a summary lacks counts as undefined): the
 people's delay and waiting beside the cars' delay, so a policy that speeds cars by stopping people shows it."""
-RATES = ["collisions_per_1000_interactions", "collisions_sumo_per_1000_interactions", "near_misses_per_1000_interactions", "collisions_per_hour", "near_misses_per_hour"]
+RATES = ["collisions_per_1000_interactions", "collisions_sumo_per_1000_interactions", "collisions_sumo_moving_per_1000_interactions",
+         "near_misses_per_1000_interactions", "collisions_per_hour", "near_misses_per_hour"]
 """Metrics derived per run by :func:`exposure_rates`."""
 METRICS = COUNTED + RATES
 """Every metric of ``comparison.csv``: each has its mean and ``_ci95_low``/``_ci95_high`` columns."""
@@ -53,6 +54,9 @@ def exposure_rates(summary: dict[str, Any]) -> dict[str, float]:
         "collisions_per_1000_interactions": per_1000_interactions(summary["collisions"], summary["interactions"]),
         # what every claim about contacts rests on: SUMO's own collision output (older summaries lack it)
         "collisions_sumo_per_1000_interactions": per_1000_interactions(summary.get("collisions_sumo", math.nan), summary["interactions"]),
+        # ... of those, the ones with the car moving: the harm the Pareto plot weighs against delay
+        "collisions_sumo_moving_per_1000_interactions": per_1000_interactions(summary.get("collisions_sumo_moving", math.nan),
+                                                                              summary["interactions"]),
         "near_misses_per_1000_interactions": per_1000_interactions(summary["near_misses"], summary["interactions"]),
         "collisions_per_hour": per_hour(summary["collisions"], summary["sim_seconds"]),
         "near_misses_per_hour": per_hour(summary["near_misses"], summary["sim_seconds"]),
