@@ -23,7 +23,7 @@ def write(tmp_path, text):
 @pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
 def test_shipped_scenarios_load_with_the_papers_penalties(path):
     scenario = load_scenario(path)
-    assert scenario["net"] in nets.NETS
+    assert scenario["net"] in nets.NETS or (scenario["net"].startswith(nets.SUMO_PREFIX) and nets.resolve_net(scenario["net"]).is_file())
     assert scenario["step_length_s"] == 0.5
     assert (scenario["penalties"]["vehicle_s"], scenario["penalties"]["pedestrian_s"]) == (100.0, 3.0)
 
