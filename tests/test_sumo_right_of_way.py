@@ -9,6 +9,8 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
 import pytest
 
 from chicken_traffic.errors import ChickenInputError
@@ -241,3 +243,16 @@ def test_a_signalised_crossing_s_right_of_way_follows_its_phase_step_by_step(cit
         assert int(row["vehicle_priority"]) == expected, row
         checked[expected] += 1
     assert checked[0] > 10 and checked[1] > 10  # both phases seen
+
+
+@given(st.lists(st.tuples(st.floats(-50, 200), st.floats(0, 20), st.floats(0, 20), st.booleans()), min_size=1, max_size=6))
+def test_keep_clear_never_raises_the_cap_and_never_brakes_harder_than_comfortable(cases):
+    """Its invariants: the command it returns is at most the envelope's cap, and where it lowers it, by no
+    more than the comfortable deceleration over one decision period below the present speed."""
+    distance, speed, cap, can_clear = (np.array(column) for column in zip(*cases))
+    pairs = {"vehicle_distance": distance + 2.25, "zone_before": np.full(len(cases), 2.25), "zone_after": np.full(len(cases), 7.0),
+             "vehicle_speed": speed, "vehicle_desired": np.full(len(cases), 13.89)}
+    capped = keep_clear(pairs, cap, can_clear, KEEP_CLEAR)
+    assert np.all(capped <= cap)
+    lowered = capped < cap
+    assert np.all(capped[lowered] >= speed[lowered] - 4.5 * 0.5 - 1e-9) and not np.any(lowered & can_clear)
