@@ -33,7 +33,8 @@ def pytest_configure(config) -> None:
 SHARED_RUNS = {"openpodcar_chicken_run": "openpodcar"}
 """Session-scoped runs that tests of several modules read, and the xdist group that keeps those tests together."""
 SLOW_FIRST = ("test_sumo_sweep", "test_sumo_dask", "test_highway_rollout", "test_sumo_cli", "test_population",
-              "test_highway_envelope", "test_safety", "test_sumo_city", "test_sumo_baseline", "test_sumo_runner")
+              "test_highway_envelope", "test_safety", "test_sumo_city", "test_sumo_baseline", "test_sumo_runner",
+              "test_sumo_right_of_way", "test_sumo_any_net")
 """Modules of many-second tests, handed out first under xdist, so that none of them is the last test of the run
 while the other worker idles (xdist hands out the shared groups, largest first, then the rest in collection order)."""
 

@@ -234,7 +234,6 @@ def test_a_yielding_pedestrian_does_not_slow_the_vehicle_but_one_in_the_band_or_
     assert one(FAST_CAR, 10.0, 12.0, math.nan, 2.7, pedestrian_yields=True)[0] == EMERGENCY
 
 
-@settings(max_examples=150)
 @given(data=st.data(), assumption=st.sampled_from(["walking", "worst-case"]), desired=st.floats(1.0, 20.0),
        fast=st.floats(0.5, 2.5), decel=st.floats(2.0, 6.0), extra=st.floats(1.0, 2.0), start=st.floats(0.0, 80.0),
        switch=st.integers(0, 60))

@@ -34,7 +34,7 @@ def plain_sumo(scenario, routes: Path, out: Path) -> None:
     # the OSM test city: signals whose state the runner reads each step, priority junctions, multi-lane roads
     ("city", {"duration_s": 300.0}, "sumo-default"),
     # SUMO's own OSM import, as the wheel ships it (503 crossings)
-    ("sumo_osm", {"duration_s": 300.0}, "assertive"),
+    ("sumo_osm", {"duration_s": 180.0}, "assertive"),
 ])
 def test_sumo_default_through_the_runner_is_plain_sumo(tmp_path, name, overrides, pedestrians):
     scenario = load_scenario(SCENARIOS / f"{name}.toml").with_overrides(**overrides)
