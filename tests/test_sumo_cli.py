@@ -48,6 +48,8 @@ def test_simulate_prints_the_summary(tmp_path, capsys):
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert (summary["policy"], summary["pedestrian_policy"], summary["seed"], summary["sim_seconds"]) == ("always-yield", "assertive", 3, 120.0)
     assert f"games_played             {summary['games_played']}" in out
+    for key in ("pedestrian_mean_waiting_s", "collisions_sumo", "collisions_sumo_moving", "collisions_vehicle_at_fault"):
+        assert f"  {key:24s} {summary[key]}\n" in out  # both sides' delays and SUMO's contacts on the terminal
 
 
 def test_compare_prints_a_table_and_writes_plots(tmp_path, capsys):

@@ -14,7 +14,9 @@ EXIT_INTERRUPTED = 130
 
 SUMMARY_KEYS = ["sim_seconds", "wall_seconds", "vehicles_completed", "vehicles_unfinished", "vehicles_undeparted",
                 "pedestrians_completed", "pedestrians_unfinished", "vehicle_mean_delay_s", "pedestrian_mean_delay_s",
-                "interactions", "games_played", "near_misses", "collisions"]
+                "pedestrian_mean_waiting_s", "interactions", "games_played", "near_misses", "collisions", "collisions_sumo",
+                "collisions_sumo_moving", "collisions_vehicle_at_fault"]
+"""What the terminal shows of a run's summary: both sides' delays, and the contacts by SUMO's own output."""
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
