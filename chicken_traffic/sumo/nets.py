@@ -158,7 +158,7 @@ of none) and ignores an edge's or a junction's."""
 def check_geometry(root: ET.Element, net_path: Path) -> None:
     """Refuse what SUMO refuses and what has no geometry to measure along; load everything else.
 
-    The wheel's sumo (1.29, measured) refuses a lane without its length, speed or shape, a NaN length
+    The wheel's sumo (every case checked against it by tests/test_sumo_nets.py) refuses a lane without its length, speed or shape, a NaN length
     or speed, a lane shape of fewer than two points (a walking area's: of none), a point that is not
     two or three numbers, a junction without ``x`` or ``y``. It loads NaN or infinite coordinates and
     negative lengths, speeds and widths, which would run on here as wrong distances: refused too. It

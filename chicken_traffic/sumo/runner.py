@@ -368,7 +368,8 @@ class Run:
         priority junction's, or a walk signal showing red) and ``pedestrian_yields``: the person then
         waits, unless it shows intent, on the crossing already or stepping on (faster than
         ``intent_speed_mps`` and within ``intent_time_s`` of the kerb at its speed); with ``within_reach =
-        "counts"`` also one standing where the vehicle's body can reach it (``reach_low``). With
+        "counts"`` also one standing where the vehicle's body can reach it (``reach_low``), with
+        ``"before-zone"`` only while the vehicle is before its zone. With
         ``right_of_way.mode = "ignore"``, or ``safety = "none"`` (the paper's pure model), every crossing is a zebra."""
         settings = self.scenario["right_of_way"]
         if settings["mode"] == "ignore" or self.scenario["safety"] == "none":  # "none": the paper's pure model

@@ -26,8 +26,9 @@ from typing import Any
 from chicken_traffic.sumo.sweep import SweepResult, SweepSpec
 
 COUNTED = ["vehicle_mean_delay_s", "pedestrian_mean_delay_s", "pedestrian_mean_waiting_s", "interactions", "games_played",
-           "near_misses", "collisions", "collisions_sumo", "collisions_sumo_moving", "collisions_geometric", "collisions_vehicle_at_fault",
-           "collisions_vehicle_at_fault_unconfirmed", "collisions_pedestrian_caused", "emergency_stops", "envelope_brakes", "vehicles_completed", "pedestrians_completed", "vehicles_unfinished",
+           "near_misses", "collisions", "collisions_sumo", "collisions_sumo_moving", "collisions_geometric",
+           "collisions_vehicle_at_fault", "collisions_vehicle_at_fault_unconfirmed", "collisions_pedestrian_caused",
+           "emergency_stops", "envelope_brakes", "vehicles_completed", "pedestrians_completed", "vehicles_unfinished",
            "vehicles_undeparted", "pedestrians_unfinished", "wall_seconds"]
 """Metrics of a run's summary the comparison averages (one a summary lacks counts as undefined): the
 people's delay and waiting beside the cars' delay, so a policy that speeds cars by stopping people shows it."""
