@@ -12,7 +12,8 @@ Each decision step (every ``decision_period_s``):
    batched ``decide_distances`` call of the vehicle controller and one of the pedestrian controller;
 5. under the safety envelope (``safety = "envelope"``, chicken vehicles), cap every tracked pair's
    command (``envelope``), braking no harder than the vType's ``decel`` but in an emergency, and keep
-   clear of a crossing a stuck leader leaves no room beyond (``envelope.keep_clear``);
+   clear of a crossing it could not leave (``envelope.keep_clear``): a stuck leader leaves no room beyond
+   it, or SUMO's link state would hold the car on it inside the junction;
 6. command speeds (the policy's registry entry says whether it commands at all: ``sumo-default``
    never touches a vehicle): a vehicle or pedestrian in several pairs takes the slowest of its
    commands (``chicken_traffic.safety.slowest_per_agent``); the command is held until the next step;
@@ -140,6 +141,8 @@ class Run:
         """People SUMO inserted since the last decision step (a person can depart next to a crossing)."""
         self._own_penalties: dict[str, dict[str, float]] = {"vehicle": {}, "pedestrian": {}}
         """Each agent's own crash penalty (s), drawn once (``chicken_traffic.penalties``)."""
+        self._lane_lengths: dict[str, float] = {}
+        """Lane lengths SUMO reported (m), read once each."""
         self._signals = self.conflicts.signals()
         """The traffic lights whose state says who has the right of way on a crossing."""
         ways = scenario["right_of_way"]
@@ -229,6 +232,8 @@ class Run:
             return command, None
         target = np.where(game, command, pairs["vehicle_desired"])
         credit, can_clear = self._leader_room(sim, pairs, controlled)
+        if self.scenario["envelope"]["keep_clear"] == "junction":
+            can_clear = can_clear & ~self._held_in_junction(sim, pairs, controlled)
         decided = envelope.pair_envelope(pairs, target, self.scenario, credit, can_clear)
         reachable = envelope.reachable_speed(decided, pairs["vehicle_speed"], self.scenario)
         capped = envelope.keep_clear(pairs, reachable, can_clear, self.scenario)
@@ -252,6 +257,34 @@ class Run:
         gap, speed = np.array([leaders.get(v, none) for v in pairs["vehicle"].tolist()], dtype=float).reshape(-1, 2).T
         credit = np.where(gap > needed + self.scenario["envelope"]["leader_gap_m"], self.scenario["vehicles"]["accel_mps2"], 0.0)
         return credit, (gap >= needed) | (speed >= STUCK_SPEED_MPS)
+
+    def _held_in_junction(self, sim: Any, pairs: dict[str, np.ndarray], controlled: np.ndarray) -> np.ndarray:
+        """For each pair: SUMO's link state will hold its vehicle, not yet in the junction ahead, inside it
+        with its body on the pair's zone. A turn that yields within a junction (SUMO's internal junction)
+        waits where its first internal lane ends while the link on from there is closed, or has a foe it
+        must let pass, now (``lane.getLinks``); on a small junction its body then stands on the crossing it
+        entered over, in front of walkers. Such a car waits before the crossing instead (``keep_clear``)."""
+        distance, clear = envelope.zone(pairs, self.scenario)
+        stop_ahead: dict[str, float] = {}  # vehicle -> distance (m) from its front to the internal stop it would wait at
+        inner_links: dict[str, tuple] = {}
+        for vehicle_id in set(pairs["vehicle"][controlled].tolist()):
+            state = self._vehicle_results[vehicle_id]
+            lane = state[tc.VAR_LANE_ID]
+            links = [] if lane.startswith(":") else sim.vehicle.getNextLinks(vehicle_id)  # in a junction: it is in already
+            via = links[0][4] if links else ""  # (lane, priority, open, foe, via, state, direction, length)
+            if not via:
+                continue
+            if via not in inner_links:
+                inner_links[via] = tuple(link for link in sim.lane.getLinks(via) if link[4])  # on to a second internal lane
+            if any(not is_open or (has_foe and not priority) for _, priority, is_open, has_foe, *_ in inner_links[via]):
+                stop_ahead[vehicle_id] = self._lane_length(sim, lane) - state[tc.VAR_LANEPOSITION] + self._lane_length(sim, via)
+        front = np.array([stop_ahead.get(v, np.nan) for v in pairs["vehicle"].tolist()], dtype=float)
+        return (distance < front) & (front < distance + clear)  # NaN (no stop ahead): False
+
+    def _lane_length(self, sim: Any, lane: str) -> float:
+        if lane not in self._lane_lengths:
+            self._lane_lengths[lane] = sim.lane.getLength(lane)
+        return self._lane_lengths[lane]
 
     def _command_vehicles(self, sim: Any, pairs: dict[str, np.ndarray], command: np.ndarray, decided: EnvelopeDecision | None) -> None:
         """Each vehicle takes the slowest of its pairs' commands (``safety.slowest_per_agent``: under the

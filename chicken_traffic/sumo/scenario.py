@@ -28,6 +28,7 @@ ARRIVALS = ("poisson", "regular")
 SAFETY_MODES = ("envelope", "none")
 RIGHT_OF_WAY_MODES = ("net", "ignore")
 WITHIN_REACH = ("yields", "counts", "before-zone")
+KEEP_CLEAR = ("junction", "leader")
 MAX_SEED = 2**31 - 1
 """SUMO's ``--seed`` is a C ``int``: a larger seed stops SUMO before it starts."""
 KIND = "scenario"
@@ -89,6 +90,9 @@ def default_config() -> dict[str, Any]:
             "reaction_s": "period",  # "period": one decision period, or seconds
             "assumption": "walking",  # or "worst-case" (RSS-like): what a pedestrian may do
             "leader_gap_m": 10.0,  # acceleration to clear first is credited only with no leader this much beyond the zone
+            # no entering a crossing it could not leave: "junction": a stuck leader's room beyond it, and SUMO's link
+            # state inside the junction (a turn held at SUMO's internal stop on the crossing); "leader": the leader only
+            "keep_clear": "junction",
         },
         # Right of way, read from the net and the signals per crossing and per step (docs/model.md):
         # "net": where vehicles have it (a priority junction's crossing, a red walk signal), a person off the
@@ -180,6 +184,7 @@ def _envelope(t: dict[str, Any]) -> None:
         t[key] = _number(p + key, t[key], 0.0, 100.0)
     t["reaction_s"] = _number(p + "reaction_s", t["reaction_s"], 0.0, 10.0, unit="s", words=("period",))
     _choice(p + "assumption", t["assumption"], ASSUMPTIONS)
+    _choice(p + "keep_clear", t["keep_clear"], KEEP_CLEAR)
 
 
 def _right_of_way(t: dict[str, Any]) -> None:
