@@ -141,6 +141,8 @@ class Run:
         """People SUMO inserted since the last decision step (a person can depart next to a crossing)."""
         self._own_penalties: dict[str, dict[str, float]] = {"vehicle": {}, "pedestrian": {}}
         """Each agent's own crash penalty (s), drawn once (``chicken_traffic.penalties``)."""
+        self._vias: dict[str, tuple[str, str]] = {}
+        """vehicle -> (the lane it was on, the first internal lane of its way on from there) (``_via``)."""
         self._lane_lengths: dict[str, float] = {}
         """Lane lengths SUMO reported (m), read once each."""
         self._signals = self.conflicts.signals()
@@ -187,6 +189,7 @@ class Run:
         """Subscribe to new agents (and read their routes once); forget arrived ones."""
         for vehicle_id in results.get(tc.VAR_ARRIVED_VEHICLES_IDS, ()):
             self.vehicles.pop(vehicle_id, None)
+            self._vias.pop(vehicle_id, None)
             self._commanded.pop(vehicle_id, None)
         arrived = results.get(tc.VAR_ARRIVED_PERSONS_IDS, ())
         for person_id in arrived:
@@ -270,8 +273,7 @@ class Run:
         for vehicle_id in set(pairs["vehicle"][controlled].tolist()):
             state = self._vehicle_results[vehicle_id]
             lane = state[tc.VAR_LANE_ID]
-            links = [] if lane.startswith(":") else sim.vehicle.getNextLinks(vehicle_id)  # in a junction: it is in already
-            via = links[0][4] if links else ""  # (lane, priority, open, foe, via, state, direction, length)
+            via = self._via(sim, vehicle_id, lane)
             if not via:
                 continue
             if via not in inner_links:
@@ -280,6 +282,15 @@ class Run:
                 stop_ahead[vehicle_id] = self._lane_length(sim, lane) - state[tc.VAR_LANEPOSITION] + self._lane_length(sim, via)
         front = np.array([stop_ahead.get(v, np.nan) for v in pairs["vehicle"].tolist()], dtype=float)
         return (distance < front) & (front < distance + clear)  # NaN (no stop ahead): False
+
+    def _via(self, sim: Any, vehicle_id: str, lane: str) -> str:
+        """The first internal lane of the vehicle's way through the junction at the end of ``lane`` ("" in a
+        junction already, or none): read once per vehicle and lane it is on (routes do not change in a run)."""
+        known = self._vias.get(vehicle_id)
+        if known is None or known[0] != lane:
+            links = [] if lane.startswith(":") else sim.vehicle.getNextLinks(vehicle_id)
+            known = self._vias[vehicle_id] = (lane, links[0][4] if links else "")  # (lane, priority, open, foe, via, ...)
+        return known[1]
 
     def _lane_length(self, sim: Any, lane: str) -> float:
         if lane not in self._lane_lengths:
