@@ -52,8 +52,29 @@ a crossing it leaves no room beyond."""
 MOVING_SPEED_MPS = 0.5
 """A contact in SUMO's collision output with the vehicle at least this fast is one with a moving vehicle
 (and, with the person this fast, a person walking into the car)."""
+PHASES = ("sumo_step", "observe", "pair", "decide", "envelope", "command", "record")
+"""Where a run's wall time goes (``summary.json``'s ``wall_seconds_<phase>``): SUMO's own
+``simulationStep``; reading SUMO (subscriptions, departures, collisions); pairing and right of way; the
+games; the envelope and keep-clear; sending commands; recording."""
 SHOWN_SLOW_FRACTION = 0.75
 """An agent that does not play chicken "shows" SLOW when slower than this share of its desired speed."""
+
+
+class PhaseClock:
+    """Wall seconds spent in each of :data:`PHASES`, by laps of ``time.perf_counter``."""
+
+    def __init__(self) -> None:
+        self.seconds = dict.fromkeys(PHASES, 0.0)
+        self._last = time.perf_counter()
+
+    def start(self) -> None:
+        self._last = time.perf_counter()
+
+    def lap(self, phase: str) -> None:
+        """Count the time since the last lap (or start) to ``phase``."""
+        now = time.perf_counter()
+        self.seconds[phase] += now - self._last
+        self._last = now
 
 
 def controllers(scenario: Scenario) -> tuple[ChickenController, ChickenController]:
@@ -120,6 +141,8 @@ class Run:
         self.walking = 0
         """People departed and not arrived: ``person.getIDCount`` also counts those SUMO has loaded
         (up to ``--route-steps``, 200 s, ahead) that have not departed yet."""
+        self.clock = PhaseClock()
+        """Where the stepping loop's wall time goes (:data:`PHASES`)."""
         self.agent_counts: list[int] = []
         """Vehicles plus walking people in the simulation, once a simulated second."""
         self.vehicle_policy = policies.VEHICLE_POLICIES[policy]
@@ -375,37 +398,47 @@ class Run:
 
     # -- one decision step ------------------------------------------------------------------
     def _decide(self, sim: Any, now: float, recorder: metrics.Recorder) -> None:
+        clock = self.clock
         vehicle_results = sim.vehicle.getAllSubscriptionResults()
         person_results = self._people_near_crossings(sim)
         self._vehicle_results = vehicle_results
+        clock.lap("observe")
         pairs = self.pair_finder.pairs(vehicle_results, person_results, self.vehicles, self.persons)
         if not pairs:
             self._standing_since = {}
+            clock.lap("pair")
             self._command_vehicles(sim, {"vehicle": np.zeros(0, object), "crossing": np.zeros(0, object)}, np.zeros(0), None)
             self._pedestrian_commands(sim, {"person": np.zeros(0, object)}, np.zeros(0, bool), None)
+            clock.lap("command")
             self._attribute_contacts([], [], [])
             self._last_speeds, self._appeared = {}, set()
             recorder.close_unseen(now)
+            clock.lap("record")
             return
         # the policy drives this pair's vehicle (a share of a scenario's vehicles may be SUMO's own)
         pairs["vehicle_controlled"] = np.array([self.vehicles[v].controlled for v in pairs["vehicle"].tolist()], dtype=bool)
         if self.vehicle_policy.needs_standing_time:
             pairs["vehicle_stopped_s"] = self._standing_times(pairs, now)
         self._right_of_way(sim, pairs)
+        clock.lap("pair")
         dv, dp = pairs["vehicle_distance"], pairs["pedestrian_distance"]
         live = (dv > 0) & (dp > 0) & ~pairs["pedestrian_yields"]  # one who waits for the vehicle plays no game
         safe = lambda d: np.where(live, np.maximum(d, 0.0), np.nan)  # no game for pairs already past
         penalties = self._penalties(pairs)
         vehicle_decision = self.vehicle_controller.decide_distances(safe(dv), safe(dp), self._drawn("vehicle", penalties))
         pedestrian_decision = self.pedestrian_controller.decide_distances(safe(dv), safe(dp), self._drawn("pedestrian", penalties))
+        clock.lap("decide")
         vehicle_command, decided = self._vehicle_commands(sim, pairs, live, vehicle_decision)
+        clock.lap("envelope")
         self._command_vehicles(sim, pairs, vehicle_command, decided)
         pedestrian_command = self._pedestrian_commands(sim, pairs, live, pedestrian_decision)
+        clock.lap("command")
         # every policy's pairs are judged by the envelope (for fault and emergency counts): an
         # observer's judgement at the desired speed where the envelope does not drive
         judged = decided if decided is not None else envelope.pair_envelope(pairs, pairs["vehicle_desired"], self.scenario)
         self._record(pairs, live, vehicle_decision, pedestrian_decision, vehicle_command, pedestrian_command, judged,
                      decided is not None, penalties, now, recorder)
+        clock.lap("record")
 
     def _right_of_way(self, sim: Any, pairs: dict[str, np.ndarray]) -> None:
         """Add each pair's right of way now: ``vehicle_priority`` (vehicles have it on the crossing: a
@@ -606,8 +639,11 @@ class Run:
         try:
             sim = self._start()  # in here: a Ctrl-C while the routes are written or SUMO loads ends in a summary too
             started = time.perf_counter()
+            clock = self.clock
+            clock.start()
             for step in range(1, steps + 1):
                 sim.simulationStep()
+                clock.lap("sumo_step")
                 self._on_departures(sim, sim.simulation.getSubscriptionResults())
                 for collision in sim.simulation.getCollisions():
                     if collision.type in ("crossing", "walkingarea", "sharedLane") or collision.victim in self.persons:
@@ -619,6 +655,7 @@ class Run:
                             self._new_contacts[contact] = collision.victimSpeed
                     else:
                         self.vehicle_collisions.add((collision.collider, collision.victim))
+                clock.lap("observe")
                 if step % every == 0:
                     self._decide(sim, step * sc["step_length_s"], recorder)
                 if step % max(1, round(1.0 / sc["step_length_s"])) == 0:  # once a simulated second
@@ -626,6 +663,7 @@ class Run:
                     self.agent_counts.append(agents)
                     bar.update(1)
                     bar.set_postfix(agents=agents, games=recorder.games_played, refresh=False)
+                    clock.lap("observe")
             complete = True
         except KeyboardInterrupt:
             pass  # keep everything collected so far; the summary says incomplete
@@ -655,6 +693,7 @@ class Run:
             "vehicles_per_hour": self.scenario["vehicles"]["per_hour"],
             "pedestrians_per_hour": self.scenario["pedestrians"]["per_hour"],
             "sim_seconds": round(sim_seconds, 3), "wall_seconds": round(wall, 3),
+            **{f"wall_seconds_{phase}": round(seconds, 3) for phase, seconds in self.clock.seconds.items()},
             "complete": complete, "vehicles_departed": self.departed["vehicles"], "pedestrians_departed": self.departed["pedestrians"],
             "peak_agents": max(self.agent_counts, default=0),
             "mean_agents": round(float(np.mean(self.agent_counts)), 1) if self.agent_counts else 0.0,
