@@ -8,15 +8,18 @@ Measures, on the same traffic:
 - the runner with ``chicken`` vehicles and pedestrians (batch decisions and speed commands);
 each through libsumo and through TraCI; and through libsumo a population run, chicken with every
 agent drawing its own penalty (lognormal pedestrians around 3 s, vehicles around 100 s). Prints steps
-per second, the real-time factor (simulated seconds per wall second) and the ratios. Targets: chicken
-(with the safety envelope) at most 2.0x plain SUMO, stretch 1.5x (issue 12); the population run at
-most 1.2x the single-penalty chicken run.
+per second, the real-time factor (simulated seconds per wall second) and the ratios. Plain SUMO steps
+other traffic than the chicken run (there cars wait for people and people crowd the crossings), so the
+target is measured inside one run: the chicken run's own work (observe, pair, decide, envelope, command,
+record: ``summary.json``'s ``wall_seconds_<phase>``) at most 0.5x SUMO's own ``simulationStep`` in that
+run (issue 26); the population run at most 1.2x the single-penalty chicken run.
 Only the stepping loop is timed (SUMO's start-up and the output writing after it are not).
 
 ``--scale`` (issue 12): the 20x20 grid (``scenarios/grid20.toml``, 20,000 agents at once) through
 libsumo, plain SUMO and the chicken runner with the safety envelope, each in a process of its own:
-the real-time factor (target: faster than real time on one core) and peak memory (the process's
-maximum resident set) per 1,000 peak agents.
+the real-time factor (target: faster than real time on one core while at least 20,000 agents are in),
+the chicken run's phases against SUMO's step, and peak memory (the process's maximum resident set) per
+1,000 peak agents.
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ sys.path.insert(0, str(ROOT))
 from chicken_traffic.sumo import backend, demand  # noqa: E402
 from chicken_traffic.sumo.conflicts import build_conflict_map  # noqa: E402
 from chicken_traffic.sumo.nets import resolve_net  # noqa: E402
-from chicken_traffic.sumo.runner import PERSON_VARIABLES, VEHICLE_VARIABLES, Run, sumo_command, tc  # noqa: E402
+from chicken_traffic.sumo.runner import PERSON_VARIABLES, PHASES, VEHICLE_VARIABLES, PhaseClock, Run, sumo_command, tc  # noqa: E402
 from chicken_traffic.sumo.scenario import load_scenario  # noqa: E402
 
 POPULATION = {"penalties.pedestrian_s": {"distribution": "lognormal", "median": 3.0, "sigma": 0.8},
@@ -87,43 +90,39 @@ def plain_sumo(scenario, conflicts, out: Path, traci: bool, observe: bool = Fals
     return (wall, counts, counts.walls) if count_agents else wall
 
 
-class _TimedSimulation:
-    """A SUMO connection (libsumo or TraCI) whose ``simulationStep`` calls are timed; the rest passes through."""
-
-    def __init__(self, sim) -> None:
-        self._sim, self.step_seconds = sim, 0.0
-
-    def simulationStep(self, *args) -> None:
-        started = time.perf_counter()
-        self._sim.simulationStep(*args)
-        self.step_seconds += time.perf_counter() - started
-
-    def __getattr__(self, name: str):
-        return getattr(self._sim, name)
-
-
-def _timing_steps(run: Run) -> list[_TimedSimulation]:
-    """Make ``run`` step SUMO through a :class:`_TimedSimulation`, returned (in a list) once it starts:
-    how much of the runner's time is SUMO's own step."""
-    started, start = [], run._start
-    run._start = lambda: started.append(_TimedSimulation(start())) or started[0]
-    return started
-
-
 class _TimedCounts(list):
     """Agent counts taken once a simulated second, each with the wall clock when it was taken and, in a
-    runner run, the seconds SUMO's own step had taken by then (``timed``: :func:`_timing_steps`'s list)."""
+    runner run, the seconds SUMO's own step had taken by then (the run's ``PhaseClock``)."""
 
-    def __init__(self, timed: list[_TimedSimulation] | None = None) -> None:
+    def __init__(self, clock: PhaseClock | None = None) -> None:
         super().__init__()
         self.walls: list[float] = []
         self.steps: list[float] = []
-        self._timed = timed if timed is not None else []  # filled once the run starts: keep this very list
+        self._clock = clock
 
     def append(self, count: int) -> None:
         super().append(count)
         self.walls.append(time.perf_counter())
-        self.steps.append(self._timed[0].step_seconds if self._timed else 0.0)
+        self.steps.append(self._clock.seconds["sumo_step"] if self._clock else 0.0)
+
+
+OWN_WORK_TARGET = 0.5
+"""The runner's own work (every phase but SUMO's step) at most this times SUMO's step (issue 26)."""
+
+
+def phase_table(summary: dict) -> float:
+    """Print where a runner run's stepping loop went (``summary.json``'s ``wall_seconds_<phase>``) and
+    return the runner's own work over SUMO's step."""
+    step = summary["wall_seconds_sumo_step"]
+    own = summary["wall_seconds"] - step
+    print(f"{'phase':10s}  {'wall s':>7s}  {'share':>6s}  {'x SUMO step':>11s}")
+    for phase in PHASES:
+        seconds = summary[f"wall_seconds_{phase}"]
+        print(f"{phase:10s}  {seconds:7.2f}  {seconds / summary['wall_seconds']:6.1%}  {seconds / step:11.2f}")
+    ratio = own / step
+    print(f"runner's own work / SUMO's step: {ratio:.2f}x ({own:.2f} s against {step:.2f} s; target <= {OWN_WORK_TARGET}x: "
+          f"{'met' if ratio <= OWN_WORK_TARGET else 'not met'})")
+    return ratio
 
 
 LOADED_AGENTS = 20_000
@@ -143,13 +142,14 @@ def _scale_child(scenario_path: Path, duration: float, kind: str, out: Path, res
         wall, counts, walls = plain_sumo(scenario, build_conflict_map(resolve_net(scenario["net"])), out, traci=False, count_agents=True)
     else:
         run = Run(scenario, "chicken", "chicken", out, progress=True)
-        sim = _timing_steps(run)
-        run.agent_counts = counts = _TimedCounts(sim)
-        wall, walls = run.execute()["wall_seconds"], counts.walls
+        run.agent_counts = counts = _TimedCounts(run.clock)
+        summary = run.execute()
+        wall, walls = summary["wall_seconds"], counts.walls
         loaded, sumo_factor = _loaded_real_time(counts, counts.steps)
         # the bound on any runner of this traffic: SUMO's own step alone, in the seconds with >= LOADED_AGENTS
-        print(f"SUMO's simulationStep inside the chicken run: {sim[0].step_seconds:.1f} s of {wall:.1f}; "
+        print(f"SUMO's simulationStep inside the chicken run: {summary['wall_seconds_sumo_step']:.1f} s of {wall:.1f}; "
               f"alone it runs {sumo_factor:.2f}x real time over the {loaded} s with >= {LOADED_AGENTS:,} agents")
+        phase_table(summary)
     results.put((kind, wall, max(counts, default=0), *_loaded_real_time(counts, walls),
                  resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024))
 
@@ -192,8 +192,7 @@ def main() -> int:
     steps = int(round(scenario["duration_s"] / scenario["step_length_s"]))
     interfaces = ["libsumo"] if args.no_traci else ["libsumo", "traci"]
     walls: dict[tuple[str, str], float] = {}
-    steps_inside: dict[tuple[str, str], float] = {}
-    """SUMO's own simulationStep time inside each runner run."""
+    summaries: dict[tuple[str, str], dict] = {}
     agents = None
     with tempfile.TemporaryDirectory() as scratch:
         for interface in interfaces:
@@ -211,10 +210,9 @@ def main() -> int:
                 policy = name.split(",")[0]
                 run = Run(setup, policy, "chicken", Path(scratch) / f"{policy}-{interface}-{len(walls)}", progress=False,
                           conflicts=conflicts, traci=traci)
-                sim = _timing_steps(run)
                 summary = run.execute()
                 walls[interface, f"runner, {name}"] = summary["wall_seconds"]
-                steps_inside[interface, name] = sim[0].step_seconds
+                summaries[interface, name] = summary
                 agents = agents or summary
             print(f"{interface}: done", file=sys.stderr)
     print(f"{scenario.name}: {steps} steps of {scenario['step_length_s']:g} s, seed {scenario['seed']}, "
@@ -223,12 +221,13 @@ def main() -> int:
     for (interface, name), wall in walls.items():
         ratio = wall / walls[interface, "plain SUMO"]
         print(f"{interface:9s}  {name:24s}  {wall:7.2f}  {steps / wall:8.1f}  {scenario['duration_s'] / wall:11.1f}  {ratio:7.2f}x")
-    inside = steps_inside["libsumo", "chicken"]
+    inside = summaries["libsumo", "chicken"]["wall_seconds_sumo_step"]
     print(f"SUMO's simulationStep inside the chicken run (libsumo): {inside:.2f} s of {walls['libsumo', 'runner, chicken']:.2f}, "
-          f"{inside / walls['libsumo', 'plain SUMO']:.2f}x plain SUMO's whole run")
+          f"{inside / walls['libsumo', 'plain SUMO']:.2f}x plain SUMO's whole run (it steps different traffic: cars wait for people)")
+    print("the chicken run (libsumo), phase by phase:")
+    phase_table(summaries["libsumo", "chicken"])
     chicken = walls["libsumo", "runner, chicken"] / walls["libsumo", "plain SUMO"]
-    print(f"chicken / plain SUMO (libsumo): {chicken:.2f}x  (target <= 2.0x: {'met' if chicken <= 2.0 else 'not met'}; "
-          f"stretch <= 1.5x: {'met' if chicken <= 1.5 else 'not met'})")
+    print(f"chicken / plain SUMO (libsumo): {chicken:.2f}x")
     population = walls["libsumo", "runner, chicken, population"] / walls["libsumo", "runner, chicken"]
     print(f"population / single penalty (libsumo): {population:.2f}x  (target <= 1.2x: {'met' if population <= 1.2 else 'not met'})")
     if not args.no_traci:

@@ -61,8 +61,8 @@ def test_compressed_outputs_hold_the_same_run(tmp_path):
     scenario = load_scenario(SCENARIOS / "crosswalk.toml").with_overrides(duration_s=120.0)
     plain = simulate(scenario, "chicken", "chicken", tmp_path / "plain", progress=False)
     packed = simulate(scenario, "chicken", "chicken", tmp_path / "packed", progress=False, compressed=True)
-    drop = ("wall_seconds",)
-    assert {k: v for k, v in plain.items() if k not in drop} == {k: v for k, v in packed.items() if k not in drop}
+    same = lambda summary: {k: v for k, v in summary.items() if not k.startswith("wall_seconds")}  # the clock's, per phase too
+    assert same(plain) == same(packed)
     for name in ("interactions.csv", "agents.csv", "decisions.csv", "routes.rou.xml"):
         with gzip.open(tmp_path / "packed" / f"{name}.gz", "rt") as handle:
             assert handle.read() == (tmp_path / "plain" / name).read_text()

@@ -10,7 +10,7 @@ import pytest
 
 from chicken_traffic.errors import ChickenInputError
 from chicken_traffic.sumo.metrics import Recorder
-from chicken_traffic.sumo.runner import simulate
+from chicken_traffic.sumo.runner import PHASES, simulate
 from chicken_traffic.sumo.scenario import load_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
@@ -238,6 +238,9 @@ def test_the_city_grid_runs_with_random_trips(tmp_path):
     interactions = rows(tmp_path / "interactions.csv")
     assert summary["interactions"] == len(interactions) > 0
     assert len({r["crossing_id"] for r in interactions}) > 5  # games all over the city, not at one crossing
+    # where the wall time went: every phase measured, and together they are the loop's own clock (rounded to ms each)
+    phases = [summary[f"wall_seconds_{phase}"] for phase in PHASES]
+    assert all(seconds > 0 for seconds in phases) and sum(phases) == pytest.approx(summary["wall_seconds"], abs=len(PHASES) * 5e-4)
 
 
 def test_recorder_rows_are_reused_fresh_and_closed_rows_hold_what_was_recorded(tmp_path):
