@@ -161,7 +161,7 @@ class Recorder:
             self._decisions_file = gzip.open(decisions_path, "wb") if compressed else decisions_path.open("wb")
             self._decisions_file.write((",".join(DECISION_COLUMNS) + "\n").encode())
         self.records_decisions = decisions
-        self._pending: list = []  # pyarrow record batches not written yet
+        self._pending: list[dict[str, np.ndarray]] = []  # decision steps' columns not written yet
         self._pending_rows = 0
         self._interactions_file = open_text(out_dir / output_name("interactions.csv", compressed), "w")
         self.interactions = csv.writer(self._interactions_file)
@@ -223,19 +223,11 @@ class Recorder:
 
     def write_decisions(self, columns: dict[str, np.ndarray]) -> None:
         """Append decision rows, one per element of the arrays of ``columns`` (every name of
-        ``DECISION_COLUMNS``); NaN numbers are written empty. Rows are written in batches of about
-        :data:`DECISION_BATCH_ROWS` (writing costs mostly per call) and at :meth:`close_all`."""
-        import pyarrow as pa
-
-        arrays = []
-        for name in DECISION_COLUMNS:
-            values = columns[name]
-            if values.dtype.kind == "f":
-                arrays.append(pa.array(values, mask=np.isnan(values)))
-            else:  # pyarrow reads a list of str far faster than an object array
-                arrays.append(pa.array(values.tolist() if values.dtype == object else values))
-        self._pending.append(pa.RecordBatch.from_arrays(arrays, names=DECISION_COLUMNS))
-        self._pending_rows += len(arrays[0])
+        ``DECISION_COLUMNS``); NaN numbers are written empty. Rows are kept as numpy columns and
+        written in batches of about :data:`DECISION_BATCH_ROWS` (converting and writing cost mostly
+        per call), and at :meth:`close_all`."""
+        self._pending.append({name: columns[name] for name in DECISION_COLUMNS})
+        self._pending_rows += len(columns[DECISION_COLUMNS[0]])
         if self._pending_rows >= DECISION_BATCH_ROWS:
             self._write_pending()
 
@@ -244,7 +236,15 @@ class Recorder:
         import pyarrow.csv as pa_csv
 
         if self._pending:
-            pa_csv.write_csv(pa.Table.from_batches(self._pending), self._decisions_file, pa_csv.WriteOptions(include_header=False))
+            arrays = []
+            for name in DECISION_COLUMNS:
+                values = np.concatenate([step[name] for step in self._pending])
+                if values.dtype.kind == "f":
+                    arrays.append(pa.array(values, mask=np.isnan(values)))
+                else:  # pyarrow reads a list of str far faster than an object array
+                    arrays.append(pa.array(values.tolist() if values.dtype == object else values))
+            batch = pa.RecordBatch.from_arrays(arrays, names=DECISION_COLUMNS)
+            pa_csv.write_csv(batch, self._decisions_file, pa_csv.WriteOptions(include_header=False))
         self._pending, self._pending_rows = [], 0
 
     def close(self, keys: list[tuple[str, str, str]], time_s: float) -> None:
