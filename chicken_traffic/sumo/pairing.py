@@ -41,10 +41,6 @@ length); ``band_low``, ``band_high``: the
 stretch of the crossing the vehicle's body sweeps, in the person's coordinate (``geometry.band_extent``);
 ``reach_low``: where on the crossing's line, continued over the footway or corner before it, the
 body itself first reaches (at most ``band_low``)."""
-FIXED_COLUMNS = ("path", "path_station", "cx", "cy", "ux", "uy", "ax", "ay", "crossing_x", "crossing_y", "speed_limit",
-                 "before", "after", "low", "high", "reach_low", "reach_high")
-"""What a conflict's pairs share all run long: its path's number and station, conflict point and path
-direction, the crossing's first point and its vector to the last, the lane's speed limit, the extents."""
 CORNER_M = 5.0
 """How far beyond a crossing's ends (over a corner's walking area) a body's reach is looked for."""
 EXTENTS_DIR = SOURCES_DIR / "build" / "extents"
@@ -100,12 +96,6 @@ class PairFinder:
         behind it, that has people near it (paired with them or not)."""
         self.paths = Polylines()
         """Every vehicle path met, numbered (the pairs' ``path`` column): where a body's back is."""
-        self._rows: dict[int, int] = {}
-        """id of each conflict met -> its row in the table of what stays fixed in a run (:meth:`_row`)."""
-        self._fixed: list[tuple[float, ...]] = []
-        self._fixed_objects: list[tuple[str, CrossingPath]] = []
-        self._fixed_table = np.zeros((0, len(FIXED_COLUMNS)))
-        self._fixed_crossings = self._fixed_geometries = np.zeros(0, dtype=object)
 
     def _store_path(self) -> Path:
         """The extents file of this net, bodies and margins, and code."""
@@ -163,19 +153,6 @@ class PairFinder:
             reach = band_extent(*body, pedestrians["width_m"] / 2, beyond_m=CORNER_M)
             self._extents[key] = (geometry.station - start, end - geometry.station, *band, *reach)
         return self._extents[key]
-
-    def _row(self, conflict: Conflict) -> int:
-        """The conflict's row in the fixed table, entered on first use (its path numbered and its extents
-        measured then, in the order conflicts are first met)."""
-        key = id(conflict)  # the ConflictMap keeps every conflict for the run
-        if key not in self._rows:
-            (ax, ay), (bx, by) = self.conflicts.ends[conflict.crossing]
-            geometry = conflict.geometry
-            self._rows[key] = len(self._fixed)
-            self._fixed.append((self.paths.index(geometry.path), geometry.station, *conflict.point, *conflict.direction,
-                                ax, ay, bx - ax, by - ay, conflict.speed_limit, *self.extents(conflict)))
-            self._fixed_objects.append((conflict.crossing, geometry))
-        return self._rows[key]
 
     def _person_crossings(self, person: Person, road: str, next_edge: str, x: float, y: float, heading: float) -> tuple[str, ...]:
         """The crossings a person is on or may walk over before its next edge: on a sidewalk, every
@@ -247,45 +224,29 @@ class PairFinder:
         # (vehicle, conflict) within the lookahead of a crossing with people near it, and those people
         fast = sc["vehicles"]["speed_mps"]
         lane_id, lane_position, route_index, allowed = tc.VAR_LANE_ID, tc.VAR_LANEPOSITION, tc.VAR_ROUTE_INDEX, tc.VAR_ALLOWED_SPEED
-        paired_vehicles: list[tuple] = []  # (id, speed, desired speed, x, y, angle) of each vehicle with an approach
-        approach_vehicle: list[int] = []  # each approach's row in paired_vehicles
-        approach_row: list[int] = []  # each approach's conflict's row in the fixed table
-        approach_distance: list[float] = []
+        approaches: list[tuple] = []
         met: list[int] = []
         counts: list[int] = []
         for vehicle_id, r in sorted(vehicle_results.items()):
-            first = True
             for conflict in self.conflicts.conflicts(r[lane_id], vehicles[vehicle_id].route, r[route_index]):
                 near = walkers.get(conflict.crossing)
                 distance = conflict.offset - r[lane_position]
                 if not near or not -behind_v <= distance <= lookahead_v:
                     continue
-                if first:
-                    paired_vehicles.append((vehicle_id, r[speed_id], min(r[allowed], fast), *r[position], r[angle_id]))
-                    first = False
-                approach_vehicle.append(len(paired_vehicles) - 1)
-                approach_row.append(self._row(conflict))
-                approach_distance.append(distance)
+                (ax, ay), (bx, by) = self.conflicts.ends[conflict.crossing]
+                approaches.append((vehicle_id, conflict.crossing, conflict.geometry, self.paths.index(conflict.geometry.path),
+                                   conflict.geometry.station, distance, r[speed_id], min(r[allowed], fast),
+                                   *r[position], r[angle_id], *conflict.point, *conflict.direction, ax, ay, bx - ax, by - ay,
+                                   conflict.speed_limit, *self.extents(conflict)))
                 met.extend(near)
                 counts.append(len(near))
-        self.near_people = {vehicle[0] for vehicle in paired_vehicles}
-        if not approach_row:
+        self.near_people = {approach[0] for approach in approaches}
+        if not approaches:
             return {}
-        if len(self._fixed_table) < len(self._fixed):  # conflicts met for the first time: the table grows
-            self._fixed_table = np.array(self._fixed, dtype=float)
-            self._fixed_crossings, self._fixed_geometries = np.empty((2, len(self._fixed)), dtype=object)
-            self._fixed_crossings[:], self._fixed_geometries[:] = zip(*self._fixed_objects)
-        rows = np.array(approach_row)
-        fixed = self._fixed_table[rows]
-        (path, path_station, cx, cy, ux, uy, ax, ay, crossing_x, crossing_y, speed_limit,
-         before, after, low, high, reach_low, reach_high) = fixed.T  # one value per approach
-        vehicle_ids, *vehicle_columns = zip(*paired_vehicles)
-        at_vehicle = np.array(approach_vehicle)
-        vehicle_speed, desired, vx, vy, vehicle_angle = (np.array(column, dtype=float)[at_vehicle] for column in vehicle_columns)
-        distance = np.array(approach_distance, dtype=float)
-        crossing, geometry = self._fixed_crossings[rows], self._fixed_geometries[rows]
-        vehicle = np.array(vehicle_ids, dtype=object)[at_vehicle]
-        candidate = np.repeat(np.arange(len(approach_row)), counts)  # each candidate pair's approach
+        vehicle, crossing, geometry, path, *vehicle_columns = zip(*approaches)
+        (path_station, distance, vehicle_speed, desired, vx, vy, vehicle_angle, cx, cy, ux, uy, ax, ay, crossing_x, crossing_y, speed_limit,
+         before, after, low, high, reach_low, reach_high) = np.array(vehicle_columns, dtype=float)  # one value per approach
+        candidate = np.repeat(np.arange(len(approaches)), counts)  # each candidate pair's approach
         person_id, *person_columns = zip(*people)
         at = np.array(met)
         px, py, sin_heading, cos_heading, on_crossing, person_speed, wx, wy = (np.array(column, dtype=float)[at] for column in person_columns)
@@ -306,8 +267,8 @@ class PairFinder:
         px, py = pick(px), pick(py)
         objects = lambda values: np.array(values, dtype=object)
         return {
-            "vehicle": vehicle[approach], "person": objects(person_id)[at[kept]], "crossing": crossing[approach],
-            "geometry": geometry[approach], "path": path.astype(np.int64)[approach], "path_station": of(path_station),
+            "vehicle": objects(vehicle)[approach], "person": objects(person_id)[at[kept]], "crossing": objects(crossing)[approach],
+            "geometry": objects(geometry)[approach], "path": np.array(path)[approach], "path_station": of(path_station),
             "vehicle_distance": of(distance), "pedestrian_distance": pick(gap),
             "vehicle_speed": of(vehicle_speed), "vehicle_desired": of(desired), "vehicle_xy": np.stack([of(vx), of(vy)], axis=1),
             "vehicle_angle": of(vehicle_angle), "person_xy": np.stack([px, py], axis=1), "person_speed": pick(person_speed),
