@@ -273,9 +273,13 @@ class Run:
         where a car would come to stand on the crossing."""
         distance, clear = envelope.zone(pairs, self.scenario)
         needed = distance + clear
+        # each vehicle looks as far as its farthest pair needs (a leader beyond that changes none of its pairs)
+        reach: dict[str, float] = {}
+        for vehicle_id, length in zip(pairs["vehicle"][controlled].tolist(), needed[controlled].tolist()):
+            reach[vehicle_id] = max(length, reach.get(vehicle_id, 0.0))
         leaders: dict[str, tuple[float, float]] = {}
-        for vehicle_id in set(pairs["vehicle"][controlled].tolist()):
-            leader = sim.vehicle.getLeader(vehicle_id, float(needed.max()) + self.scenario["envelope"]["leader_gap_m"])
+        for vehicle_id, length in reach.items():
+            leader = sim.vehicle.getLeader(vehicle_id, length + self.scenario["envelope"]["leader_gap_m"])
             if leader and leader[0]:  # no leader: None or ("", -1)
                 state = self._vehicle_results.get(leader[0])
                 leaders[vehicle_id] = (leader[1], state[tc.VAR_SPEED] if state else 0.0)
